@@ -1,0 +1,1 @@
+//! Immersed-boundary operators (paper §2.2): delta kernels, interpolation, spreading.

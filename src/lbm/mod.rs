@@ -1,0 +1,1 @@
+//! Lattice Boltzmann (paper §2.1).

@@ -1,0 +1,3 @@
+//! Plots and tables: a leaf. No physics module imports this one.
+
+pub mod plot;

@@ -1,0 +1,6 @@
+//! The verification suite: one test binary, one module per case. Each case has a quick tier
+//! (the gate, `cargo test --release`) and a full tier (`#[ignore]`d; `cargo test --release --
+//! --ignored`). Each writes its plots to `target/verification/<case>/` and snapshots its key
+//! numbers with insta (rounded, so round-off stays out of the snapshots).
+
+mod common;
