@@ -1,0 +1,436 @@
+//! The multiple-relaxation-time collision of one cell (paper eq. 2.1) with the body force added
+//! in moment space (eqs. 2.2–2.3), as a pure function on a 19-array.
+//!
+//! The sweep that runs it over the lattice is in [`super::sweep`]; here is only the physics of
+//! one cell. The kernel is generic over a [`Lane`] so the same code collides one cell (`Real`)
+//! or a row segment of cells at once.
+
+use super::d3q19::{self, Q, W_EPS, W_EPSJ, W_XX};
+use super::lanes::Lane;
+use crate::Real;
+use serde::{Deserialize, Serialize};
+
+/// Relaxation rates of the non-viscous moments (d'Humières et al. 2002; the paper's values are
+/// [`Rates::PAPER`]). The viscous rate s_ν = 1/τ of p_xx, p_ww, p_xy, p_yz, p_xz is per cell.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Rates {
+    /// energy e (sets the bulk viscosity)
+    pub s_e: Real,
+    /// energy square ε
+    pub s_eps: Real,
+    /// energy flux q
+    pub s_q: Real,
+    /// the fourth-order π moments
+    pub s_pi: Real,
+    /// the third-order m moments
+    pub s_m: Real,
+}
+
+impl Rates {
+    /// s_e = 1.19, s_ε = 1.4, s_q = 1.2, s_π = 1.4, s_m = 1.98 (paper §2.1).
+    pub const PAPER: Rates = Rates {
+        s_e: 1.19,
+        s_eps: 1.4,
+        s_q: 1.2,
+        s_pi: 1.4,
+        s_m: 1.98,
+    };
+
+    /// The rates that make MRT collapse to BGK with relaxation rate `s` (all equal).
+    pub fn bgk(s: Real) -> Rates {
+        Rates {
+            s_e: s,
+            s_eps: s,
+            s_q: s,
+            s_pi: s,
+            s_m: s,
+        }
+    }
+}
+
+/// How the body force enters the collision.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+pub enum Forcing {
+    /// The paper's scheme (Lallemand & Luo): j' = j + F/2 enters the equilibria (eq. 2.2),
+    /// j'' = j' + F/2 is the post-collision momentum (eq. 2.3); the other moments see the force
+    /// only through their equilibria.
+    #[default]
+    LallemandLuo,
+    /// Guo, Zheng & Shi (2002) in moment space: the same j', plus the source (I − S/2) M S_i
+    /// with S_i = w_i [3(c_i − u) + 9 (c_i·u) c_i]·F.
+    Guo,
+}
+
+/// Kinematic viscosity ν = (1/s_ν − 1/2)/3 of a viscous relaxation rate (lattice units).
+pub fn viscosity_of_rate(s_nu: Real) -> Real {
+    (1.0 / s_nu - 0.5) / 3.0
+}
+
+/// Viscous relaxation rate s_ν = 1/τ, τ = 3ν + 1/2, of a kinematic viscosity.
+pub fn rate_of_viscosity(nu: Real) -> Real {
+    1.0 / (3.0 * nu + 0.5)
+}
+
+/// Density and momentum j = Σ c_i f_i of one cell (no force correction).
+#[inline(always)]
+pub fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
+    let rho = f[0]
+        + f[1]
+        + f[2]
+        + f[3]
+        + f[4]
+        + f[5]
+        + f[6]
+        + f[7]
+        + f[8]
+        + f[9]
+        + f[10]
+        + f[11]
+        + f[12]
+        + f[13]
+        + f[14]
+        + f[15]
+        + f[16]
+        + f[17]
+        + f[18];
+    let jx = (f[1] - f[2]) + (f[7] - f[8] + f[9] - f[10]) + (f[11] - f[12] + f[13] - f[14]);
+    let jy = (f[3] - f[4]) + (f[7] + f[8] - f[9] - f[10]) + (f[15] - f[16] + f[17] - f[18]);
+    let jz = (f[5] - f[6]) + (f[11] + f[12] - f[13] - f[14]) + (f[15] + f[16] - f[17] - f[18]);
+    (rho, [jx, jy, jz])
+}
+
+/// Collides one cell (or one lane of cells) in place: eq. 2.1 with the force of eqs. 2.2–2.3
+/// (`GUO = false`) or Guo's source (`GUO = true`). `s_nu` is the viscous rate of this cell.
+///
+/// Moments are formed from the sparse rows of **M** and the increments mapped back with
+/// M⁻¹ = Mᵀ diag(1/‖row‖²); `collide_naive` does the same with the full matrices and a test
+/// holds the two together.
+#[inline(always)]
+#[allow(non_snake_case)]
+pub fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s_nu: T, r: &Rates) {
+    let s = T::splat;
+    // Partial sums shared by several moments.
+    let sx = f[1] + f[2];
+    let sy = f[3] + f[4];
+    let sz = f[5] + f[6];
+    let axis = sx + sy + sz;
+    let dxy = f[7] + f[8] + f[9] + f[10];
+    let dxz = f[11] + f[12] + f[13] + f[14];
+    let dyz = f[15] + f[16] + f[17] + f[18];
+    let diag = dxy + dxz + dyz;
+    let rho = f[0] + axis + diag;
+
+    // Odd moments: j and q share the diagonal parts; m takes their differences.
+    let ax = f[1] - f[2];
+    let ay = f[3] - f[4];
+    let az = f[5] - f[6];
+    let xy_x = f[7] - f[8] + f[9] - f[10];
+    let xz_x = f[11] - f[12] + f[13] - f[14];
+    let xy_y = f[7] + f[8] - f[9] - f[10];
+    let yz_y = f[15] - f[16] + f[17] - f[18];
+    let xz_z = f[11] + f[12] - f[13] - f[14];
+    let yz_z = f[15] + f[16] - f[17] - f[18];
+    let jx = ax + (xy_x + xz_x);
+    let jy = ay + (xy_y + yz_y);
+    let jz = az + (xz_z + yz_z);
+    let qx = s(-4.0) * ax + (xy_x + xz_x);
+    let qy = s(-4.0) * ay + (xy_y + yz_y);
+    let qz = s(-4.0) * az + (xz_z + yz_z);
+    let mx = xy_x - xz_x;
+    let my = yz_y - xy_y;
+    let mz = xz_z - yz_z;
+
+    // Even moments.
+    let e = s(-30.0) * f[0] + s(-11.0) * axis + s(8.0) * diag;
+    let eps = s(12.0) * f[0] + s(-4.0) * axis + diag;
+    let syz = sy + sz;
+    let pxx = s(2.0) * sx - syz + (dxy + dxz) - s(2.0) * dyz;
+    let pixx = s(-4.0) * sx + s(2.0) * syz + (dxy + dxz) - s(2.0) * dyz;
+    let pww = (sy - sz) + (dxy - dxz);
+    let piww = s(-2.0) * (sy - sz) + (dxy - dxz);
+    let pxy = f[7] - f[8] - f[9] + f[10];
+    let pxz = f[11] - f[12] - f[13] + f[14];
+    let pyz = f[15] - f[16] - f[17] + f[18];
+
+    // Eq. 2.2: the equilibria use j' = j + F/2.
+    let half = s(0.5);
+    let [Fx, Fy, Fz] = force;
+    let jpx = jx + half * Fx;
+    let jpy = jy + half * Fy;
+    let jpz = jz + half * Fz;
+    let inv_rho = rho.recip();
+    let jpx2 = jpx * jpx;
+    let jpy2 = jpy * jpy;
+    let jpz2 = jpz * jpz;
+    let jj = (jpx2 + jpy2 + jpz2) * inv_rho;
+    let e_eq = s(-11.0) * rho + s(19.0) * jj;
+    let eps_eq = s(W_EPS) * rho + s(W_EPSJ) * jj;
+    let q2 = s(-2.0 / 3.0);
+    let pxx_eq = s(3.0) * jpx2 * inv_rho - jj;
+    let pww_eq = (jpy2 - jpz2) * inv_rho;
+    let pxy_eq = jpx * jpy * inv_rho;
+    let pyz_eq = jpy * jpz * inv_rho;
+    let pxz_eq = jpx * jpz * inv_rho;
+
+    let (s_e, s_eps, s_q, s_pi, s_m) = (s(r.s_e), s(r.s_eps), s(r.s_q), s(r.s_pi), s(r.s_m));
+    let mut de = -(s_e * (e - e_eq));
+    let mut deps = -(s_eps * (eps - eps_eq));
+    let mut dqx = -(s_q * (qx - q2 * jpx));
+    let mut dqy = -(s_q * (qy - q2 * jpy));
+    let mut dqz = -(s_q * (qz - q2 * jpz));
+    let mut dpxx = -(s_nu * (pxx - pxx_eq));
+    let mut dpixx = -(s_pi * (pixx - s(W_XX) * pxx_eq));
+    let mut dpww = -(s_nu * (pww - pww_eq));
+    let mut dpiww = -(s_pi * (piww - s(W_XX) * pww_eq));
+    let mut dpxy = -(s_nu * (pxy - pxy_eq));
+    let mut dpyz = -(s_nu * (pyz - pyz_eq));
+    let mut dpxz = -(s_nu * (pxz - pxz_eq));
+    if GUO {
+        // Guo's source in moment space is ∂m_eq/∂j · F at u = j'/ρ, weighted by (1 − s/2).
+        let ux = jpx * inv_rho;
+        let uy = jpy * inv_rho;
+        let uz = jpz * inv_rho;
+        let uF = ux * Fx + uy * Fy + uz * Fz;
+        let one = s(1.0);
+        de = de + (one - half * s_e) * s(38.0) * uF;
+        deps = deps + (one - half * s_eps) * s(-11.0) * uF;
+        let kq = (one - half * s_q) * q2;
+        dqx = dqx + kq * Fx;
+        dqy = dqy + kq * Fy;
+        dqz = dqz + kq * Fz;
+        let kn = one - half * s_nu;
+        let kp = one - half * s_pi;
+        let spxx = s(6.0) * ux * Fx - s(2.0) * uF;
+        let spww = s(2.0) * (uy * Fy - uz * Fz);
+        dpxx = dpxx + kn * spxx;
+        dpixx = dpixx + kp * s(W_XX) * spxx;
+        dpww = dpww + kn * spww;
+        dpiww = dpiww + kp * s(W_XX) * spww;
+        dpxy = dpxy + kn * (ux * Fy + uy * Fx);
+        dpyz = dpyz + kn * (uy * Fz + uz * Fy);
+        dpxz = dpxz + kn * (ux * Fz + uz * Fx);
+    }
+    // Eq. 2.3: j'' = j' + F/2, so the momentum increment is F.
+    let dmx = -(s_m * mx);
+    let dmy = -(s_m * my);
+    let dmz = -(s_m * mz);
+
+    // Back to populations: f += Mᵀ diag(1/‖row‖²) Δm.
+    let de = de * s(1.0 / 2394.0);
+    let deps = deps * s(1.0 / 252.0);
+    let djx = Fx * s(0.1);
+    let djy = Fy * s(0.1);
+    let djz = Fz * s(0.1);
+    let dqx = dqx * s(1.0 / 40.0);
+    let dqy = dqy * s(1.0 / 40.0);
+    let dqz = dqz * s(1.0 / 40.0);
+    let dpxx = dpxx * s(1.0 / 36.0);
+    let dpixx = dpixx * s(1.0 / 72.0);
+    let dpww = dpww * s(1.0 / 12.0);
+    let dpiww = dpiww * s(1.0 / 24.0);
+    let dpxy = dpxy * s(0.25);
+    let dpyz = dpyz * s(0.25);
+    let dpxz = dpxz * s(0.25);
+    let dmx = dmx * s(0.125);
+    let dmy = dmy * s(0.125);
+    let dmz = dmz * s(0.125);
+
+    f[0] = f[0] + (s(-30.0) * de + s(12.0) * deps);
+    // axis links: common part, then the ±x, ±y, ±z odd parts
+    let a_c = s(-11.0) * de + s(-4.0) * deps;
+    let a_x = a_c + (s(2.0) * dpxx + s(-4.0) * dpixx);
+    let a_yz = a_c - dpxx + s(2.0) * dpixx;
+    let a_y = a_yz + (dpww + s(-2.0) * dpiww);
+    let a_z = a_yz - (dpww + s(-2.0) * dpiww);
+    let ox = djx + s(-4.0) * dqx;
+    let oy = djy + s(-4.0) * dqy;
+    let oz = djz + s(-4.0) * dqz;
+    f[1] = f[1] + (a_x + ox);
+    f[2] = f[2] + (a_x - ox);
+    f[3] = f[3] + (a_y + oy);
+    f[4] = f[4] + (a_y - oy);
+    f[5] = f[5] + (a_z + oz);
+    f[6] = f[6] + (a_z - oz);
+    // diagonals
+    let d_c = s(8.0) * de + deps;
+    let d_xy = d_c + (dpxx + dpixx) + (dpww + dpiww);
+    let d_xz = d_c + (dpxx + dpixx) - (dpww + dpiww);
+    let d_yz = d_c + s(-2.0) * (dpxx + dpixx);
+    let vx = djx + dqx;
+    let vy = djy + dqy;
+    let vz = djz + dqz;
+    // xy plane: (±1, ±1, 0); m_x enters with c_x, m_y with −c_y
+    let xp = vx + dmx;
+    let yp = vy - dmy;
+    f[7] = f[7] + (d_xy + dpxy + (xp + yp));
+    f[8] = f[8] + (d_xy - dpxy + (yp - xp));
+    f[9] = f[9] + (d_xy - dpxy + (xp - yp));
+    f[10] = f[10] + (d_xy + dpxy - (xp + yp));
+    // xz plane: (±1, 0, ±1); m_x enters with −c_x, m_z with c_z
+    let xq = vx - dmx;
+    let zq = vz + dmz;
+    f[11] = f[11] + (d_xz + dpxz + (xq + zq));
+    f[12] = f[12] + (d_xz - dpxz + (zq - xq));
+    f[13] = f[13] + (d_xz - dpxz + (xq - zq));
+    f[14] = f[14] + (d_xz + dpxz - (xq + zq));
+    // yz plane: (0, ±1, ±1); m_y enters with c_y, m_z with −c_z
+    let yr = vy + dmy;
+    let zr = vz - dmz;
+    f[15] = f[15] + (d_yz + dpyz + (yr + zr));
+    f[16] = f[16] + (d_yz - dpyz + (zr - yr));
+    f[17] = f[17] + (d_yz - dpyz + (yr - zr));
+    f[18] = f[18] + (d_yz + dpyz - (yr + zr));
+}
+
+/// The pure per-cell kernel: collides one cell with the chosen forcing scheme.
+pub fn collide_cell(
+    f: &mut [Real; Q],
+    force: [Real; 3],
+    s_nu: Real,
+    rates: &Rates,
+    forcing: Forcing,
+) {
+    match forcing {
+        Forcing::LallemandLuo => collide::<Real, false>(f, force, s_nu, rates),
+        Forcing::Guo => collide::<Real, true>(f, force, s_nu, rates),
+    }
+}
+
+/// The same collision written with the full matrices M and M⁻¹ and, for Guo, the source built
+/// in population space: the reference for the fast kernel.
+pub fn collide_naive(f: &mut [Real; Q], force: [Real; 3], s_nu: Real, r: &Rates, forcing: Forcing) {
+    use d3q19::{C, W};
+    let m = d3q19::moments_naive(f);
+    let rho = m[0];
+    let jp = [
+        m[3] + 0.5 * force[0],
+        m[5] + 0.5 * force[1],
+        m[7] + 0.5 * force[2],
+    ];
+    let meq = d3q19::equilibrium_moments(rho, jp);
+    let rates = [
+        0.0, r.s_e, r.s_eps, 0.0, r.s_q, 0.0, r.s_q, 0.0, r.s_q, s_nu, r.s_pi, s_nu, r.s_pi, s_nu,
+        s_nu, s_nu, r.s_m, r.s_m, r.s_m,
+    ];
+    let mut src = [0.0; Q];
+    if forcing == Forcing::Guo {
+        let u = [jp[0] / rho, jp[1] / rho, jp[2] / rho];
+        let mut si = [0.0; Q];
+        for i in 0..Q {
+            let c = [C[i][0] as Real, C[i][1] as Real, C[i][2] as Real];
+            let cu = c[0] * u[0] + c[1] * u[1] + c[2] * u[2];
+            for d in 0..3 {
+                si[i] += W[i] * (3.0 * (c[d] - u[d]) + 9.0 * cu * c[d]) * force[d];
+            }
+        }
+        src = d3q19::moments_naive(&si);
+    }
+    let mut mstar = [0.0; Q];
+    for k in 0..Q {
+        mstar[k] = m[k] - rates[k] * (m[k] - meq[k]) + (1.0 - 0.5 * rates[k]) * src[k];
+    }
+    mstar[0] = rho;
+    mstar[3] = m[3] + force[0];
+    mstar[5] = m[5] + force[1];
+    mstar[7] = m[7] + force[2];
+    let mi = d3q19::m_inv();
+    for i in 0..Q {
+        f[i] = (0..Q).map(|k| mi[i][k] * mstar[k]).sum();
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::lbm::d3q19::equilibrium;
+
+    fn random_cell(seed: u64) -> [Real; Q] {
+        let mut x = seed
+            .wrapping_mul(6364136223846793005)
+            .wrapping_add(1442695040888963407);
+        let mut next = || {
+            x ^= x << 13;
+            x ^= x >> 7;
+            x ^= x << 17;
+            (x >> 11) as Real / (1u64 << 53) as Real - 0.5
+        };
+        let mut f = equilibrium(
+            1.0 + 0.1 * next(),
+            [0.05 * next(), 0.05 * next(), 0.05 * next()],
+        );
+        for v in f.iter_mut() {
+            *v += 0.002 * next();
+        }
+        f
+    }
+
+    #[test]
+    fn fast_kernel_equals_matrix_kernel() {
+        for (seed, forcing) in [
+            (1, Forcing::LallemandLuo),
+            (2, Forcing::Guo),
+            (3, Forcing::Guo),
+            (4, Forcing::LallemandLuo),
+        ] {
+            let f0 = random_cell(seed);
+            let force = [1e-3, -2e-3, 5e-4];
+            let (mut a, mut b) = (f0, f0);
+            collide_cell(&mut a, force, 1.0 / 0.8, &Rates::PAPER, forcing);
+            collide_naive(&mut b, force, 1.0 / 0.8, &Rates::PAPER, forcing);
+            for i in 0..Q {
+                assert!(
+                    (a[i] - b[i]).abs() < 1e-15,
+                    "{forcing:?} f{i}: {} vs {}",
+                    a[i],
+                    b[i]
+                );
+            }
+        }
+    }
+
+    #[test]
+    fn collision_conserves_mass_and_adds_the_force_to_momentum() {
+        let f0 = random_cell(7);
+        let force = [1e-3, 2e-3, -3e-3];
+        for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
+            let mut f = f0;
+            collide_cell(&mut f, force, 1.3, &Rates::PAPER, forcing);
+            let (r0, j0) = density_momentum(&f0);
+            let (r1, j1) = density_momentum(&f);
+            assert!((r1 - r0).abs() < 1e-15);
+            for d in 0..3 {
+                assert!((j1[d] - j0[d] - force[d]).abs() < 1e-16);
+            }
+        }
+    }
+
+    #[test]
+    fn equilibrium_is_a_fixed_point_without_force() {
+        let f0 = equilibrium(1.02, [0.03, -0.01, 0.02]);
+        let mut f = f0;
+        collide_cell(&mut f, [0.0; 3], 1.7, &Rates::PAPER, Forcing::LallemandLuo);
+        for i in 0..Q {
+            assert!((f[i] - f0[i]).abs() < 1e-16);
+        }
+    }
+
+    #[test]
+    fn bgk_rates_give_bgk_collision() {
+        let f0 = random_cell(11);
+        let s_nu = 1.0 / 0.9;
+        let mut f = f0;
+        collide_cell(
+            &mut f,
+            [0.0; 3],
+            s_nu,
+            &Rates::bgk(s_nu),
+            Forcing::LallemandLuo,
+        );
+        let (rho, j) = density_momentum(&f0);
+        let feq = equilibrium(rho, [j[0] / rho, j[1] / rho, j[2] / rho]);
+        for i in 0..Q {
+            let bgk = f0[i] - s_nu * (f0[i] - feq[i]);
+            assert!((f[i] - bgk).abs() < 1e-15, "f{i}");
+        }
+    }
+}

@@ -1,0 +1,141 @@
+//! The sweep: runs the one-cell kernel [`super::mrt::collide`] over the lattice, fused with
+//! pull streaming, in parallel over rows (rayon).
+//!
+//! Each row (y, z) reads its 19 source rows from the post-collision array and writes its own
+//! cells of the next array, so rows are independent and the result is bitwise the same for
+//! any number of threads. Inside a row the interior cells go `LANES` at a time through the
+//! lane-generic kernel (same arithmetic per lane as the scalar kernel); the two cells next to
+//! the periodic x faces take the scalar path with wrap-around. The force field and viscosity
+//! field are compile-time options of the sweep, so a run without them does not pay for them.
+
+use super::d3q19::Q;
+use super::lanes::{Lane, Lanes};
+use super::lattice::Lattice;
+use super::mrt::{collide, Forcing, Rates};
+use crate::Real;
+use rayon::prelude::*;
+
+/// Cells per vector chunk (8 f64 = one AVX-512 register, two AVX2 registers).
+pub const LANES: usize = 8;
+
+#[derive(Clone, Copy)]
+struct OutPtr(*mut Real);
+// SAFETY: rows write disjoint cells of the output array.
+unsafe impl Send for OutPtr {}
+unsafe impl Sync for OutPtr {}
+
+pub(crate) fn run(lat: &mut Lattice) {
+    let forcing = lat.params().forcing;
+    let (has_f, has_v) = (lat.force().is_some(), lat.s_nu_field().is_some());
+    match (has_f, has_v, forcing) {
+        (false, false, _) => sweep::<false, false, false>(lat),
+        (false, true, _) => sweep::<false, true, false>(lat),
+        (true, false, Forcing::LallemandLuo) => sweep::<true, false, false>(lat),
+        (true, true, Forcing::LallemandLuo) => sweep::<true, true, false>(lat),
+        (true, false, Forcing::Guo) => sweep::<true, false, true>(lat),
+        (true, true, Forcing::Guo) => sweep::<true, true, true>(lat),
+    }
+}
+
+fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattice) {
+    let dims = lat.dims();
+    let sources: Vec<_> = (0..dims.ny * dims.nz)
+        .map(|r| lat.row_sources(r % dims.ny, r / dims.ny))
+        .collect();
+    let (params, src, dst, force, field, s_nu, n) = lat.sweep_parts();
+    let rates = params.rates;
+    let out = OutPtr(dst.as_mut_ptr());
+    let zero = [0.0; 0];
+    let (fx, fy, fz): (&[Real], &[Real], &[Real]) = match force {
+        Some(f) => (&f[0], &f[1], &f[2]),
+        None => (&zero, &zero, &zero),
+    };
+    let field: &[Real] = field.unwrap_or(&zero);
+    let nx = dims.nx;
+    let rows = dims.ny * dims.nz;
+    (0..rows).into_par_iter().with_min_len(4).for_each(|r| {
+        let out = out;
+        let rs = &sources[r];
+        let row0 = r * nx;
+        // SAFETY: row r writes only cells row0..row0+nx of each population, disjoint from
+        // every other row; `dst` has Q*n elements and outlives the parallel loop.
+        let write = |i: usize, c: usize, v: Real| unsafe { *out.0.add(i * n + c) = v };
+        let scalar = |x: usize| {
+            let c = row0 + x;
+            let mut f = [0.0; Q];
+            for i in 0..Q {
+                let xs = (x as isize - rs.shift[i]).rem_euclid(nx as isize) as usize;
+                f[i] = src[rs.base[i] + xs] + rs.corr[i];
+            }
+            let force = if FORCE {
+                [fx[c], fy[c], fz[c]]
+            } else {
+                [0.0; 3]
+            };
+            let s = if FIELD { field[c] } else { s_nu };
+            collide::<Real, GUO>(&mut f, force, s, &rates);
+            for (i, v) in f.iter().enumerate() {
+                write(i, c, *v);
+            }
+        };
+        if nx < LANES + 2 {
+            (0..nx).for_each(scalar);
+            return;
+        }
+        scalar(0);
+        let mut x = 1;
+        while x + LANES < nx {
+            chunk::<FORCE, FIELD, GUO>(src, rs, row0, x, fx, fy, fz, field, s_nu, &rates, out, n);
+            x += LANES;
+        }
+        while x < nx {
+            scalar(x);
+            x += 1;
+        }
+    });
+}
+
+#[inline(always)]
+#[allow(clippy::too_many_arguments)]
+fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool>(
+    src: &[Real],
+    rs: &super::lattice::RowSources,
+    row0: usize,
+    x: usize,
+    fx: &[Real],
+    fy: &[Real],
+    fz: &[Real],
+    field: &[Real],
+    s_nu: Real,
+    rates: &Rates,
+    out: OutPtr,
+    n: usize,
+) {
+    type V = Lanes<LANES>;
+    let c = row0 + x;
+    let mut f = [V::splat(0.0); Q];
+    for i in 0..Q {
+        let s0 = (rs.base[i] as isize + x as isize - rs.shift[i]) as usize;
+        f[i] = V::load(&src[s0..s0 + LANES]) + V::splat(rs.corr[i]);
+    }
+    let force = if FORCE {
+        [
+            V::load(&fx[c..c + LANES]),
+            V::load(&fy[c..c + LANES]),
+            V::load(&fz[c..c + LANES]),
+        ]
+    } else {
+        [V::splat(0.0); 3]
+    };
+    let s = if FIELD {
+        V::load(&field[c..c + LANES])
+    } else {
+        V::splat(s_nu)
+    };
+    collide::<V, GUO>(&mut f, force, s, rates);
+    for (i, v) in f.iter().enumerate() {
+        // SAFETY: as in the row loop: cells c..c+LANES belong to this row only.
+        let dst = unsafe { std::slice::from_raw_parts_mut(out.0.add(i * n + c), LANES) };
+        v.store(dst);
+    }
+}
