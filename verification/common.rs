@@ -34,3 +34,35 @@ pub fn observed_order(h: &[f64], err: &[f64]) -> f64 {
     let sxx: f64 = lx.iter().map(|x| (x - mx).powi(2)).sum();
     sxy / sxx
 }
+
+use capsule_lbm::lbm::Lattice;
+
+/// u_x(y) on the column x = 0, z = 0.
+pub fn column_ux(lat: &Lattice) -> Vec<f64> {
+    (0..lat.dims().ny)
+        .map(|y| lat.density_velocity(0, y, 0).1[0])
+        .collect()
+}
+
+/// Steps until the column's u_x changes by less than `tol` (absolute, max norm) over
+/// `every` steps, or `max_steps` is reached; returns the steps taken and the last change.
+pub fn run_to_steady(lat: &mut Lattice, every: usize, tol: f64, max_steps: usize) -> (usize, f64) {
+    let mut prev = column_ux(lat);
+    let mut steps = 0;
+    loop {
+        for _ in 0..every {
+            lat.step();
+        }
+        steps += every;
+        let now = column_ux(lat);
+        let change = now
+            .iter()
+            .zip(&prev)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        prev = now;
+        if change < tol || steps >= max_steps {
+            return (steps, change);
+        }
+    }
+}

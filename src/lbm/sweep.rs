@@ -53,7 +53,7 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
     let field: &[Real] = field.unwrap_or(&zero);
     let nx = dims.nx;
     let rows = dims.ny * dims.nz;
-    (0..rows).into_par_iter().with_min_len(4).for_each(|r| {
+    let body = |r: usize| {
         let out = out;
         let rs = &sources[r];
         let row0 = r * nx;
@@ -92,8 +92,18 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
             scalar(x);
             x += 1;
         }
-    });
+    };
+    // Small lattices run on the calling thread: waking the pool costs more than the work.
+    // Either way each row is computed the same, so the result does not depend on it.
+    if dims.cells() < PARALLEL_MIN_CELLS {
+        (0..rows).for_each(body);
+    } else {
+        (0..rows).into_par_iter().with_min_len(4).for_each(body);
+    }
 }
+
+/// Lattices smaller than this are swept on one thread.
+pub const PARALLEL_MIN_CELLS: usize = 32 * 1024;
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]

@@ -1,0 +1,132 @@
+//! Couette flow: walls moving at ∓kH/2 drive the simple shear u = k(y − H/2) of paper eq. 3.1.
+//!
+//! Claim 1 (exactness): with halfway bounce-back and Ladd's moving-wall term the linear
+//! profile is the steady state at every node to round-off (≤ 1e-12 relative to the wall
+//! speed), for τ from 0.51 to 10 and both forcing sweeps, **when the energy moment relaxes with
+//! the viscous rate (s_e = s_ν)**; the other rates keep the paper's values.
+//!
+//! Claim 2 (what the paper's s_e = 1.19 costs): with s_e ≠ s_ν the steady state deviates from
+//! the line by a relative amount quadratic in the wall speed, i.e. an absolute error cubic in
+//! u_w: the O(u³) defect of D3Q19 (its third-order moments cannot hold ρuuu), which enters the
+//! stress through the energy moment when it relaxes at its own rate, with the density varying
+//! by the same relative amount. It vanishes in the Stokes limit. Measured at H = 16, τ = 1:
+//! relative error 2.43e-6 at u_w = 0.032 and 6.08e-7 at u_w = 0.016 (absolute error of order
+//! 3.00 in u_w). At the paper's full-resolution wall speed (u_w ≈ 3e-3) this is ~2e-8.
+//! The issue expected round-off for the paper's rates too; this test records why that does not
+//! hold and asserts the order instead.
+//!
+//! The runs carry a (zero) force field so both forcing sweeps are exercised; without a body
+//! force the two schemes are the same collision.
+
+use crate::common::{column_ux, observed_order, out_dir, run_to_steady, sig};
+use capsule_lbm::lbm::analytic::{couette, node_y};
+use capsule_lbm::lbm::{Boundary, Dims, Forcing, Lattice, LatticeParams};
+use capsule_lbm::report::plot::{Plot, Series};
+
+/// Steady Couette run; returns (max relative error over all nodes of u and ρ, steps, u column).
+fn couette_run(
+    tau: f64,
+    k: f64,
+    ny: usize,
+    forcing: Forcing,
+    s_e_viscous: bool,
+) -> (f64, usize, Vec<f64>) {
+    let uw = 0.5 * k * ny as f64;
+    let dims = Dims::new(12, ny, 1);
+    let mut p = LatticeParams::new(dims, tau, Boundary::shear(k, ny));
+    p.forcing = forcing;
+    if s_e_viscous {
+        p.rates.s_e = 1.0 / tau;
+    }
+    let mut lat = Lattice::new(p).unwrap();
+    lat.force_mut();
+    let (steps, _) = run_to_steady(&mut lat, 500, 1e-17 * uw, 400_000);
+    let (rho, uf) = lat.macroscopic();
+    let d = lat.dims();
+    let mut err: f64 = 0.0;
+    for c in 0..d.cells() {
+        let y = (c / d.nx) % d.ny;
+        err = err
+            .max((uf[0][c] - couette(node_y(y), k, ny as f64)).abs() / uw)
+            .max(uf[1][c].abs() / uw)
+            .max(uf[2][c].abs() / uw)
+            .max((rho[c] - 1.0).abs());
+    }
+    (err, steps, column_ux(&lat))
+}
+
+#[test]
+fn couette_is_exact_at_the_nodes_when_s_e_is_viscous() {
+    let ny = 16;
+    let k = 0.004;
+    let uw = 0.5 * k * ny as f64;
+    let mut plot = Plot::new(
+        "Couette (s_e = s_nu): steady u_x(y)",
+        "y (lattice units)",
+        "u_x / (kH/2)",
+    );
+    let mut summary = Vec::new();
+    for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
+        for tau in [0.51, 0.6, 1.0, 2.0, 10.0] {
+            let (err, steps, u) = couette_run(tau, k, ny, forcing, true);
+            // Measured: at most ~4e-15 over all τ and both schemes; the bound is the issue's.
+            assert!(
+                err <= 1e-12,
+                "{forcing:?} tau {tau}: relative error {err:e} after {steps} steps"
+            );
+            if forcing == Forcing::LallemandLuo {
+                plot = plot.with(Series::points(
+                    format!("tau = {tau}"),
+                    (0..ny).map(|j| (node_y(j), u[j] / uw)).collect(),
+                ));
+            }
+            summary.push(format!("{forcing:?} tau={tau}: exact to 1e-12"));
+        }
+    }
+    plot = plot.with(Series::line(
+        "k (y - H/2)",
+        vec![(0.0, -1.0), (ny as f64, 1.0)],
+    ));
+    plot.write_svg(&out_dir("couette").join("profile.svg"))
+        .unwrap();
+    insta::assert_snapshot!("couette_exact", summary.join("\n"));
+}
+
+#[test]
+fn couette_with_paper_rates_deviates_at_order_mach_squared() {
+    let ny = 16;
+    let ks = [0.004, 0.002, 0.001];
+    let mut errs = Vec::new();
+    for &k in &ks {
+        let (err, _, _) = couette_run(1.0, k, ny, Forcing::LallemandLuo, false);
+        errs.push(err);
+    }
+    let uws: Vec<f64> = ks.iter().map(|k| 0.5 * k * ny as f64).collect();
+    let abs: Vec<f64> = errs.iter().zip(&uws).map(|(e, u)| e * u).collect();
+    let order = observed_order(&uws, &abs);
+    // Measured 3.00 (the absolute deviation is cubic in the wall speed).
+    assert!((2.95..3.05).contains(&order), "order {order}");
+    // Measured 2.59e-6 at u_w = 0.032 (the density deviation; u deviates by 2.43e-6); the
+    // bound leaves 5 % for platform round-off.
+    assert!(errs[0] < 2.73e-6, "relative error {:e}", errs[0]);
+    Plot::new(
+        "Couette, paper rates: deviation vs wall speed",
+        "u_w",
+        "max |u - k(y-H/2)| / u_w",
+    )
+    .log_log()
+    .with(Series::points(
+        "measured",
+        uws.iter().cloned().zip(errs.iter().cloned()).collect(),
+    ))
+    .write_svg(&out_dir("couette").join("mach_deviation.svg"))
+    .unwrap();
+    insta::assert_json_snapshot!(
+        "couette_paper_rates",
+        serde_json::json!({
+            "wall_speed": uws,
+            "relative_error": errs.iter().map(|e| sig(*e, 3)).collect::<Vec<_>>(),
+            "order_in_wall_speed": sig(order, 3),
+        })
+    );
+}
