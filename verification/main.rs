@@ -4,4 +4,10 @@
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
 mod common;
+mod lbm_bad_input;
+mod lbm_conservation;
 mod lbm_couette;
+mod lbm_determinism;
+mod lbm_layered_couette;
+mod lbm_poiseuille;
+mod lbm_shear_wave;

@@ -21,7 +21,7 @@ use thiserror::Error;
 /// Largest wall speed accepted: Mach 0.1 of the lattice sound speed 1/√3.
 pub const MAX_WALL_SPEED: Real = 0.1 / 1.732_050_807_568_877_2;
 /// Largest relaxation time accepted. The collision is linearly stable for any τ > ½; large τ is
-/// stable but inaccurate (the wall slip grows like τ², see the Poiseuille case), so τ beyond
+/// stable but inaccurate (the Poiseuille wall slip C grows with τ, measured C = 0.216 at τ = 10), so τ beyond
 /// this is refused as a likely unit error.
 pub const MAX_TAU: Real = 100.0;
 /// Smallest accepted τ − ½: closer to ½ the viscosity is below 3e-6 and a lattice of any size
@@ -67,7 +67,7 @@ pub fn checked_rate(name: &'static str, tau: Real) -> Result<Real, LbmError> {
         return Err(param_err(
             name,
             tau,
-            format!("must not exceed {MAX_TAU} (accuracy: wall slip grows like tau^2)"),
+            format!("must not exceed {MAX_TAU} (accuracy: the wall slip C g/nu grows with tau)"),
         ));
     }
     Ok(1.0 / tau)

@@ -1,0 +1,103 @@
+//! Mass and momentum: in a periodic box with a random, steady per-cell force field, the total
+//! mass is conserved to round-off and the total momentum grows by exactly the total force each
+//! step (P(t) = P(0) + t ΣF), for both forcing schemes, with and without a viscosity field.
+//! Tolerances: accumulated round-off, measured (see the assertions).
+
+use crate::common::{out_dir, sig};
+use capsule_lbm::lbm::{Boundary, Dims, Forcing, Lattice, LatticeParams};
+use capsule_lbm::report::plot::{Plot, Series};
+
+pub fn random_box(
+    dims: Dims,
+    forcing: Forcing,
+    field: bool,
+    boundary: Boundary,
+    seed: u64,
+) -> Lattice {
+    let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
+    let mut rnd = move || {
+        s ^= s << 13;
+        s ^= s >> 7;
+        s ^= s << 17;
+        (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
+    };
+    let mut p = LatticeParams::new(dims, 0.7, boundary);
+    p.forcing = forcing;
+    let mut lat = Lattice::new(p).unwrap();
+    let init: Vec<(f64, [f64; 3])> = (0..dims.cells())
+        .map(|_| {
+            (
+                1.0 + 0.01 * rnd(),
+                [0.01 * rnd(), 0.01 * rnd(), 0.01 * rnd()],
+            )
+        })
+        .collect();
+    lat.set_equilibrium(|x, y, z| init[dims.cell(x, y, z)]);
+    let n = dims.cells();
+    let f = lat.force_mut();
+    for c in 0..n {
+        for d in 0..3 {
+            f[d][c] = 1e-5 * rnd();
+        }
+    }
+    if field {
+        let v = lat.s_nu_field_mut();
+        for x in v.iter_mut() {
+            *x = 1.0 / (0.6 + 0.8 * (rnd() + 0.5));
+        }
+    }
+    lat
+}
+
+#[test]
+fn mass_and_momentum_balance() {
+    let dims = Dims::new(20, 12, 10);
+    let steps = 2000;
+    let mut out = Vec::new();
+    let mut plot = Plot::new(
+        "Conservation in a periodic box",
+        "step",
+        "log10 relative error",
+    );
+    for (forcing, field) in [
+        (Forcing::LallemandLuo, false),
+        (Forcing::Guo, false),
+        (Forcing::LallemandLuo, true),
+        (Forcing::Guo, true),
+    ] {
+        let mut lat = random_box(dims, forcing, field, Boundary::Periodic, 3);
+        let m0 = lat.total_mass();
+        let p0 = lat.total_momentum();
+        let ftot: [f64; 3] = std::array::from_fn(|d| lat.force().unwrap()[d].iter().sum());
+        let scale = m0 * 0.01;
+        let (mut em, mut ep) = (0.0f64, 0.0f64);
+        let mut hist = Vec::new();
+        for t in 1..=steps {
+            lat.step();
+            let dm = (lat.total_mass() - m0).abs() / m0;
+            let p = lat.total_momentum();
+            let dp = (0..3)
+                .map(|d| (p[d] - p0[d] - t as f64 * ftot[d]).abs())
+                .fold(0.0, f64::max)
+                / scale;
+            em = em.max(dm);
+            ep = ep.max(dp);
+            if t % 50 == 0 {
+                hist.push((t as f64, dm.max(dp).max(1e-18).log10()));
+            }
+        }
+        eprintln!("{forcing:?} field={field}: mass {em:e} momentum {ep:e}");
+        // Measured over 2000 steps: mass ≤ 3.4e-14, momentum ≤ 7.2e-14 (relative to 1 % of the
+        // mass, the velocity scale): round-off accumulating like √t. Bounds: 1e-13 and 2e-13.
+        assert!(em < 1e-13, "mass drift {em:e}");
+        assert!(ep < 2e-13, "momentum error {ep:e}");
+        plot = plot.with(Series::line(format!("{forcing:?}, field={field}"), hist));
+        out.push(format!(
+            "{forcing:?} field={field}: mass to 1e-13, momentum to 2e-13 over {steps} steps"
+        ));
+    }
+    plot.write_svg(&out_dir("conservation").join("errors.svg"))
+        .unwrap();
+    let _ = sig;
+    insta::assert_snapshot!("conservation", out.join("\n"));
+}

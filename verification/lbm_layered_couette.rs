@@ -1,0 +1,139 @@
+//! Layered Couette flow: two fluids, viscosities μ₁ (y < H/2) and μ₂ (y > H/2), between walls
+//! moving at ∓U/2. The exact solution has a uniform shear stress σ, so u is piecewise linear
+//! with slopes σ/μ₁ and σ/μ₂. The lattice carries the viscosity as a per-node relaxation rate.
+//! Two ways to put μ on the nodes: a sharp jump (μ₁ below the interface, μ₂ above), and the
+//! paper's smoothed Heaviside transition (eqs. 2.9–2.10, half-width 2h), with d = y − H/2 the
+//! signed distance. Each is compared with the sharp analytic profile (the error the smoothing
+//! costs) and the smoothed one also with the exact solution of its own smoothed μ(y).
+//! Ratios μ₂/μ₁ = 0.2, 5, 10, H = 32, τ₁ = 0.8, wall speed 0.032, the paper's other rates.
+//!
+//! Measured (relative to the wall-speed difference): the sharp jump midway between nodes is
+//! reproduced to 1.8e-6 (ratio 0.2), 1.6e-6 (5), 6.5e-6 (10; τ₂ = 3.5) — the O(u³) Mach
+//! defect of the Couette case, which grows with τ, not a discretisation error of the
+//! interface. The smoothed transition is 1.9e-2 (0.2, 5) and 3.5e-2 (10) from the sharp
+//! solution (what the ±2h smoothing costs at H = 32), and 1.7e-3 / 1.7e-3 / 3.1e-3 from the
+//! exact solution of its own smoothed μ(y) (the lattice samples μ at the nodes only).
+
+use crate::common::{column_ux, out_dir, run_to_steady, sig};
+use capsule_lbm::lbm::analytic::{layered_couette, node_y};
+use capsule_lbm::lbm::{
+    rate_of_viscosity, viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams,
+};
+use capsule_lbm::report::plot::{Plot, Series};
+use std::f64::consts::PI;
+
+/// Paper eq. 2.9 with h = 1.
+fn heaviside(d: f64) -> f64 {
+    if d < -2.0 {
+        0.0
+    } else if d > 2.0 {
+        1.0
+    } else {
+        0.5 * (1.0 + d / 2.0 + (PI * d / 2.0).sin() / PI)
+    }
+}
+
+#[test]
+fn layered_couette_sharp_and_smoothed() {
+    let ny = 32;
+    let h = ny as f64;
+    let k = 0.002;
+    let (ub, ut) = (-0.5 * k * h, 0.5 * k * h);
+    let tau1 = 0.8;
+    let mu1 = viscosity_of_rate(1.0 / tau1);
+    let mut results = Vec::new();
+    for ratio in [0.2, 5.0, 10.0] {
+        let mu2 = ratio * mu1;
+        let mu_sharp = |y: f64| if y < 0.5 * h { mu1 } else { mu2 };
+        let mu_smooth = |y: f64| mu1 + (mu2 - mu1) * heaviside(y - 0.5 * h);
+        let mut plot = Plot::new(
+            format!("Layered Couette, mu2/mu1 = {ratio}"),
+            "y",
+            "u_x / U",
+        );
+        let mut row = serde_json::Map::new();
+        row.insert("ratio".into(), ratio.into());
+        for (name, mu) in [
+            ("sharp", &mu_sharp as &dyn Fn(f64) -> f64),
+            ("smoothed", &mu_smooth),
+        ] {
+            let dims = Dims::new(1, ny, 1);
+            let mut lat =
+                Lattice::new(LatticeParams::new(dims, tau1, Boundary::shear(k, ny))).unwrap();
+            {
+                let field = lat.s_nu_field_mut();
+                for y in 0..ny {
+                    field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
+                }
+            }
+            lat.check_rate_field().unwrap();
+            let (steps, change) = run_to_steady(&mut lat, 1000, 1e-15, 1_000_000);
+            assert!(
+                change < 1e-15,
+                "{name} {ratio}: not steady after {steps} steps"
+            );
+            let u = column_ux(&lat);
+            let uu = ut - ub;
+            let exact_sharp: Vec<f64> = (0..ny)
+                .map(|j| layered_couette(node_y(j), h, ub, ut, mu_sharp, 64))
+                .collect();
+            let exact_own: Vec<f64> = (0..ny)
+                .map(|j| layered_couette(node_y(j), h, ub, ut, mu, 4096))
+                .collect();
+            let e_sharp = (0..ny)
+                .map(|j| (u[j] - exact_sharp[j]).abs())
+                .fold(0.0, f64::max)
+                / uu;
+            let e_own = (0..ny)
+                .map(|j| (u[j] - exact_own[j]).abs())
+                .fold(0.0, f64::max)
+                / uu;
+            eprintln!(
+                "layered {ratio} {name}: vs sharp {e_sharp:e}, vs own {e_own:e} ({steps} steps)"
+            );
+            row.insert(
+                format!("{name}_error_vs_sharp_analytic"),
+                sig(e_sharp, 3).into(),
+            );
+            row.insert(
+                format!("{name}_error_vs_own_analytic"),
+                sig(e_own, 3).into(),
+            );
+            plot = plot.with(Series::points(
+                format!("lattice, {name}"),
+                (0..ny).map(|j| (node_y(j), u[j] / uu)).collect(),
+            ));
+            results.push((ratio, name, e_sharp, e_own));
+        }
+        plot = plot.with(Series::line(
+            "exact, sharp",
+            (0..=320)
+                .map(|i| i as f64 * h / 320.0)
+                .map(|y| (y, layered_couette(y, h, ub, ut, mu_sharp, 64) / (ut - ub)))
+                .collect(),
+        ));
+        plot.write_svg(&out_dir("layered_couette").join(format!("ratio_{ratio}.svg")))
+            .unwrap();
+        insta::assert_json_snapshot!(format!("layered_couette_ratio_{ratio}"), row);
+    }
+    for (ratio, name, e_sharp, e_own) in results {
+        match name {
+            "sharp" => assert!(e_sharp < SHARP_BOUND, "sharp, ratio {ratio}: {e_sharp:e}"),
+            _ => {
+                assert!(
+                    e_own < SMOOTH_OWN_BOUND,
+                    "smoothed, ratio {ratio}: vs own exact {e_own:e}"
+                );
+                assert!(
+                    e_sharp > e_own,
+                    "smoothing must cost accuracy against the sharp interface"
+                );
+            }
+        }
+    }
+}
+
+/// Measured at most 6.5e-6 (ratio 10).
+const SHARP_BOUND: f64 = 8e-6;
+/// Measured at most 3.15e-3 (ratio 10).
+const SMOOTH_OWN_BOUND: f64 = 3.5e-3;
