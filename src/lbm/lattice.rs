@@ -1,8 +1,10 @@
 //! Lattice storage, its geometry and boundaries. This is the only place that knows how
 //! populations are laid out in memory ([`Lattice::idx`]).
 //!
-//! Layout: structure of arrays, population `i` of cell `c` at `i * n + c`, cell
-//! `c = x + nx (y + ny z)`. The arrays hold **post-collision** populations; one step pulls them
+//! Layout: structure of arrays, population `i` of cell `c` at `i * stride + c`, cell
+//! `c = x + nx (y + ny z)`, with the population stride padded past the cell count (see
+//! [`population_stride`]) and the second array offset by half a page, so that the 19 read and
+//! 19 write streams of a sweep never fall on the same 4 KiB offset (4K aliasing stalls). The arrays hold **post-collision** populations; one step pulls them
 //! from the neighbours (streaming), collides, and writes the next post-collision state to the
 //! second array ([`super::sweep`]), so streaming and collision are one pass over memory.
 //!
@@ -221,13 +223,109 @@ pub(crate) struct RowSources {
     pub corr: [Real; Q],
 }
 
+/// Where row (y, z) pulls each population from (periodic wrap in y and z, bounce-back at
+/// walls), shared by the sweep and by [`Lattice::pre_collision`].
+pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSources {
+    let d = params.dims;
+    let stride = population_stride(d);
+    let idx = |i: usize, c: usize| i * stride + c;
+    let mut rs = RowSources {
+        base: [0; Q],
+        shift: [0; Q],
+        corr: [0.0; Q],
+    };
+    for i in 0..Q {
+        let zs = (z as isize - C[i][2] as isize).rem_euclid(d.nz as isize) as usize;
+        let ys = y as isize - C[i][1] as isize;
+        let wall = match params.boundary {
+            Boundary::Periodic => None,
+            Boundary::Walls { bottom, top } => {
+                if ys < 0 {
+                    Some(bottom)
+                } else if ys >= d.ny as isize {
+                    Some(top)
+                } else {
+                    None
+                }
+            }
+        };
+        match wall {
+            None => {
+                let ys = ys.rem_euclid(d.ny as isize) as usize;
+                rs.base[i] = idx(i, d.cell(0, ys, zs));
+                rs.shift[i] = C[i][0] as isize;
+            }
+            Some(uw) => {
+                // Halfway bounce-back: the population that left this cell towards the wall
+                // comes back reversed, with Ladd's momentum term for the moving wall.
+                rs.base[i] = idx(OPP[i], d.cell(0, y, z));
+                rs.shift[i] = 0;
+                let cu =
+                    C[i][0] as Real * uw[0] + C[i][1] as Real * uw[1] + C[i][2] as Real * uw[2];
+                rs.corr[i] = 6.0 * W[i] * cu;
+            }
+        }
+    }
+    rs
+}
+
+impl RowSources {
+    /// Source offset of population `i` for cell `x` of the row, wrapping periodically in x.
+    #[inline(always)]
+    pub(crate) fn at(&self, i: usize, x: usize, nx: usize) -> usize {
+        let xs = x as isize - self.shift[i];
+        let xs = if xs < 0 {
+            xs + nx as isize
+        } else if xs >= nx as isize {
+            xs - nx as isize
+        } else {
+            xs
+        };
+        self.base[i] + xs as usize
+    }
+}
+
+/// Distance between populations in the arrays: the cell count rounded up to 8, plus a row and
+/// 72 values, which puts consecutive populations on different 4 KiB offsets (the C reference
+/// kernel of `../shared/tools/perf` pads the same way).
+pub fn population_stride(d: Dims) -> usize {
+    d.cells().div_ceil(8) * 8 + d.nx.div_ceil(8) * 8 + 72
+}
+
+/// One population array: `Q * stride` values starting `off` values into the allocation.
+struct Pops {
+    data: Vec<Real>,
+    off: usize,
+}
+
+impl Pops {
+    /// `off` must be a multiple of 8 values; the data start is moved to a 64-byte boundary
+    /// (the sweep's streaming stores write whole aligned lines).
+    fn new(len: usize, off: usize) -> Self {
+        let data = alloc_array(len + off + 8);
+        let mis = (data.as_ptr() as usize % 64) / std::mem::size_of::<Real>();
+        let align = (8 - mis) % 8;
+        Pops {
+            data,
+            off: off + align,
+        }
+    }
+    fn get(&self) -> &[Real] {
+        &self.data[self.off..]
+    }
+    fn get_mut(&mut self) -> &mut [Real] {
+        &mut self.data[self.off..]
+    }
+}
+
 /// A lattice: parameters, populations, and the optional per-cell force and viscosity.
 pub struct Lattice {
     params: LatticeParams,
     n: usize,
+    stride: usize,
     s_nu: Real,
-    f: Vec<Real>,
-    next: Vec<Real>,
+    f: Pops,
+    next: Pops,
     force: Option<[Vec<Real>; 3]>,
     s_nu_field: Option<Vec<Real>>,
     time: u64,
@@ -262,12 +360,15 @@ impl Lattice {
     pub fn new(params: LatticeParams) -> Result<Self, LbmError> {
         params.validate()?;
         let n = params.dims.cells();
+        let stride = population_stride(params.dims);
         let mut lat = Lattice {
             params,
             n,
+            stride,
             s_nu: 1.0 / params.tau,
-            f: alloc_array(Q * n),
-            next: alloc_array(Q * n),
+            f: Pops::new(Q * stride, 0),
+            // Half a page plus a cache line away from the first array's 4 KiB offsets.
+            next: Pops::new(Q * stride, 264),
             force: None,
             s_nu_field: None,
             time: 0,
@@ -297,7 +398,7 @@ impl Lattice {
     /// Offset of population `i` of cell `cell`: the one indexing function.
     #[inline(always)]
     pub fn idx(&self, i: usize, cell: usize) -> usize {
-        i * self.n + cell
+        i * self.stride + cell
     }
 
     /// Sets every cell's post-collision populations to the equilibrium of `init(x, y, z)`.
@@ -311,7 +412,7 @@ impl Lattice {
                     let c = d.cell(x, y, z);
                     for (i, v) in feq.iter().enumerate() {
                         let k = self.idx(i, c);
-                        self.f[k] = *v;
+                        self.f.get_mut()[k] = *v;
                     }
                 }
             }
@@ -368,59 +469,19 @@ impl Lattice {
         Ok(())
     }
 
-    /// Where row (y, z) pulls each population from (periodic wrap in y and z, bounce-back at
-    /// walls), shared by the sweep and by [`Lattice::pre_collision`].
+    /// Where row (y, z) pulls each population from; see [`row_sources`].
     pub(crate) fn row_sources(&self, y: usize, z: usize) -> RowSources {
-        let d = self.params.dims;
-        let mut rs = RowSources {
-            base: [0; Q],
-            shift: [0; Q],
-            corr: [0.0; Q],
-        };
-        for i in 0..Q {
-            let zs = (z as isize - C[i][2] as isize).rem_euclid(d.nz as isize) as usize;
-            let ys = y as isize - C[i][1] as isize;
-            let wall = match self.params.boundary {
-                Boundary::Periodic => None,
-                Boundary::Walls { bottom, top } => {
-                    if ys < 0 {
-                        Some(bottom)
-                    } else if ys >= d.ny as isize {
-                        Some(top)
-                    } else {
-                        None
-                    }
-                }
-            };
-            match wall {
-                None => {
-                    let ys = ys.rem_euclid(d.ny as isize) as usize;
-                    rs.base[i] = self.idx(i, d.cell(0, ys, zs));
-                    rs.shift[i] = C[i][0] as isize;
-                }
-                Some(uw) => {
-                    // Halfway bounce-back: the population that left this cell towards the wall
-                    // comes back reversed, with Ladd's momentum term for the moving wall.
-                    rs.base[i] = self.idx(OPP[i], d.cell(0, y, z));
-                    rs.shift[i] = 0;
-                    let cu =
-                        C[i][0] as Real * uw[0] + C[i][1] as Real * uw[1] + C[i][2] as Real * uw[2];
-                    rs.corr[i] = 6.0 * W[i] * cu;
-                }
-            }
-        }
-        rs
+        row_sources(&self.params, y, z)
     }
 
     /// The pre-collision populations of node (x, y, z) at the current time (streamed from the
     /// stored post-collision state).
     pub fn pre_collision(&self, x: usize, y: usize, z: usize) -> [Real; Q] {
         let rs = self.row_sources(y, z);
-        let nx = self.params.dims.nx as isize;
+        let nx = self.params.dims.nx;
         let mut f = [0.0; Q];
         for i in 0..Q {
-            let xs = (x as isize - rs.shift[i]).rem_euclid(nx) as usize;
-            f[i] = self.f[rs.base[i] + xs] + rs.corr[i];
+            f[i] = self.f.get()[rs.at(i, x, nx)] + rs.corr[i];
         }
         f
     }
@@ -485,7 +546,13 @@ impl Lattice {
     /// Total mass Σ f over the lattice (streaming permutes populations, so the stored
     /// post-collision sum is the mass of the next pre-collision state).
     pub fn total_mass(&self) -> Real {
-        self.f.iter().sum()
+        (0..Q)
+            .map(|i| {
+                self.f.get()[i * self.stride..i * self.stride + self.n]
+                    .iter()
+                    .sum::<Real>()
+            })
+            .sum()
     }
 
     /// Total momentum Σ c_i f_i of the stored post-collision state, which is the pre-collision
@@ -493,7 +560,9 @@ impl Lattice {
     pub fn total_momentum(&self) -> [Real; 3] {
         let mut p = [0.0; 3];
         for i in 0..Q {
-            let s: Real = self.f[i * self.n..(i + 1) * self.n].iter().sum();
+            let s: Real = self.f.get()[i * self.stride..i * self.stride + self.n]
+                .iter()
+                .sum();
             for d in 0..3 {
                 p[d] += C[i][d] as Real * s;
             }
@@ -503,18 +572,19 @@ impl Lattice {
 
     /// The stored populations (post-collision, `idx` layout): for checkpoints and tests.
     pub fn populations(&self) -> &[Real] {
-        &self.f
+        self.f.get()
     }
     /// Replaces the stored populations (checkpoint restore); the length must match.
     pub fn set_populations(&mut self, f: &[Real]) -> Result<(), LbmError> {
-        if f.len() != self.f.len() {
+        let dst = self.f.get_mut();
+        if f.len() != dst.len() {
             return Err(param_err(
                 "populations",
                 f.len(),
-                format!("expected {} values", self.f.len()),
+                format!("expected {} values", dst.len()),
             ));
         }
-        self.f.copy_from_slice(f);
+        dst.copy_from_slice(f);
         Ok(())
     }
 
@@ -539,12 +609,12 @@ impl Lattice {
     ) {
         (
             &self.params,
-            &self.f,
-            &mut self.next,
+            self.f.get(),
+            self.next.get_mut(),
             self.force.as_ref(),
             self.s_nu_field.as_deref(),
             self.s_nu,
-            self.n,
+            self.stride,
         )
     }
 
@@ -552,7 +622,7 @@ impl Lattice {
     /// scalar kernel. The fast sweep is tested against it.
     pub fn step_reference(&mut self) {
         let d = self.params.dims;
-        let mut next = vec![0.0; self.f.len()];
+        let mut next = vec![0.0; self.f.get().len()];
         for z in 0..d.nz {
             for y in 0..d.ny {
                 for x in 0..d.nx {
@@ -570,7 +640,7 @@ impl Lattice {
                 }
             }
         }
-        self.f = next;
+        self.f.get_mut().copy_from_slice(&next);
         self.time += 1;
     }
 }

@@ -10,13 +10,14 @@
 
 use super::d3q19::Q;
 use super::lanes::{Lane, Lanes};
-use super::lattice::Lattice;
+use super::lattice::{row_sources, Lattice};
 use super::mrt::{collide, Forcing, Rates};
 use crate::Real;
 use rayon::prelude::*;
 
-/// Cells per vector chunk (8 f64 = one AVX-512 register, two AVX2 registers).
-pub const LANES: usize = 8;
+/// Cells per vector chunk (4 f64 = one AVX2 register; measured faster than 8 here, which
+/// spills more of the kernel's ~60 live values).
+pub const LANES: usize = 4;
 
 #[derive(Clone, Copy)]
 struct OutPtr(*mut Real);
@@ -39,9 +40,6 @@ pub(crate) fn run(lat: &mut Lattice) {
 
 fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattice) {
     let dims = lat.dims();
-    let sources: Vec<_> = (0..dims.ny * dims.nz)
-        .map(|r| lat.row_sources(r % dims.ny, r / dims.ny))
-        .collect();
     let (params, src, dst, force, field, s_nu, n) = lat.sweep_parts();
     let rates = params.rates;
     let out = OutPtr(dst.as_mut_ptr());
@@ -55,7 +53,7 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
     let rows = dims.ny * dims.nz;
     let body = |r: usize| {
         let out = out;
-        let rs = &sources[r];
+        let rs = &row_sources(params, r % dims.ny, r / dims.ny);
         let row0 = r * nx;
         // SAFETY: row r writes only cells row0..row0+nx of each population, disjoint from
         // every other row; `dst` has Q*n elements and outlives the parallel loop.
@@ -64,8 +62,7 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
             let c = row0 + x;
             let mut f = [0.0; Q];
             for i in 0..Q {
-                let xs = (x as isize - rs.shift[i]).rem_euclid(nx as isize) as usize;
-                f[i] = src[rs.base[i] + xs] + rs.corr[i];
+                f[i] = src[rs.at(i, x, nx)] + rs.corr[i];
             }
             let force = if FORCE {
                 [fx[c], fy[c], fz[c]]
@@ -82,16 +79,35 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
             (0..nx).for_each(scalar);
             return;
         }
+        // Cells 1..nx-1 need no wrap in x: full chunks, then one chunk flush with the end that
+        // may overlap the previous one (recomputing a cell from the same inputs writes the same
+        // bits). Only the two face cells take the scalar path.
+        // Cells 1..nx-1 need no wrap in x: full chunks, then one chunk flush with the end that
+        // may overlap the previous one (recomputing a cell from the same inputs writes the same
+        // bits). Only the two face cells take the scalar path.
         scalar(0);
         let mut x = 1;
         while x + LANES < nx {
             chunk::<FORCE, FIELD, GUO>(src, rs, row0, x, fx, fy, fz, field, s_nu, &rates, out, n);
             x += LANES;
         }
-        while x < nx {
-            scalar(x);
-            x += 1;
+        if x < nx - 1 {
+            chunk::<FORCE, FIELD, GUO>(
+                src,
+                rs,
+                row0,
+                nx - 1 - LANES,
+                fx,
+                fy,
+                fz,
+                field,
+                s_nu,
+                &rates,
+                out,
+                n,
+            );
         }
+        scalar(nx - 1);
     };
     // Small lattices run on the calling thread: waking the pool costs more than the work.
     // Either way each row is computed the same, so the result does not depend on it.
