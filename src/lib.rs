@@ -22,6 +22,8 @@ pub mod ibm;
 pub mod lbm;
 pub mod membrane;
 pub mod report;
+pub mod scene;
+pub mod units;
 pub mod viscosity;
 
 /// The one floating-point type of the project.

@@ -1,0 +1,397 @@
+//! What the user writes: a scene file in TOML. Every key has a default, so a scene that gives
+//! only some keys runs the paper's set-up for the rest; unknown keys are errors.
+//! [`Scene::validate`] checks each value against its documented range and names the field it
+//! refuses; [`Scene::lattice_units`] converts the dimensionless inputs in one place
+//! ([`crate::units`]).
+//!
+//! ```toml
+//! [capsule]
+//! radius = 12.5      # lattice units
+//! mesh_level = 4     # 20·4^level triangles
+//! [physics]
+//! Ca = 0.05
+//! Re = 0.05
+//! V = 1.0
+//! eta = 0.0
+//! Eb = 0.0
+//! G = 50.0
+//! c0 = 0.0
+//! [protocol]
+//! shear_kt = 10.0
+//! recovery_kt = 10.0
+//! ```
+
+use crate::units::{self, Dimensionless, LatticeUnits};
+use crate::Real;
+use serde::{Deserialize, Serialize};
+
+/// The capsule.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct CapsuleSection {
+    /// Radius a of the undeformed sphere, in lattice units (nodes). Default 12.5 (the paper's
+    /// full resolution, h = 0.08a). Range [3, 64]: below 3 the 4h-wide delta kernel spans the
+    /// whole capsule.
+    pub radius: Real,
+    /// Icosphere refinement: 20·4^level triangles (3 = 1280, 4 = 5120, 5 = 20480). Default 4
+    /// (the paper's). Range 1..=6.
+    pub mesh_level: u32,
+}
+
+impl Default for CapsuleSection {
+    fn default() -> Self {
+        CapsuleSection {
+            radius: 12.5,
+            mesh_level: 4,
+        }
+    }
+}
+
+/// The dimensionless physics (paper §3).
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct PhysicsSection {
+    /// Capillary number μ_a k a / E_s (E_s = 3 × shear modulus). Default 0.05. Range (0, 2].
+    #[serde(rename = "Ca")]
+    pub ca: Real,
+    /// Reynolds number ρ a² k / μ_a. Default 0.05. Range (0, 10].
+    #[serde(rename = "Re")]
+    pub re: Real,
+    /// Viscosity ratio μ_c/μ_a (inside over outside). Default 1 (no viscosity field is
+    /// built). Range [0.01, 100]; the inner τ must stay in the lattice's bounds.
+    #[serde(rename = "V")]
+    pub v: Real,
+    /// Membrane viscosity ratio μ_s/(a μ_c) (the paper's definition, with the inner fluid's
+    /// viscosity). Default 0 (purely elastic: no viscoelastic memory is kept). Range [0, 1000].
+    pub eta: Real,
+    /// Bending modulus E_B/(a² E_s). Default 0 (no bending force). Range [0, 10].
+    #[serde(rename = "Eb")]
+    pub eb: Real,
+    /// Maxwell-to-elastic modulus ratio E_m/E_s of the standard linear solid. Default 50 (the
+    /// paper's stand-in for Kelvin–Voigt); `inf` is the Kelvin–Voigt limit itself. Used only
+    /// when eta > 0. Range (0, inf].
+    #[serde(rename = "G")]
+    pub g: Real,
+    /// Spontaneous curvature c₀ of the Helfrich energy, in units of 1/a. Default 0. Range
+    /// [-10, 10]. Used only when Eb > 0.
+    pub c0: Real,
+}
+
+impl Default for PhysicsSection {
+    fn default() -> Self {
+        PhysicsSection {
+            ca: 0.05,
+            re: 0.05,
+            v: 1.0,
+            eta: 0.0,
+            eb: 0.0,
+            g: 50.0,
+            c0: 0.0,
+        }
+    }
+}
+
+/// How the shear starts and stops.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize, Default)]
+#[serde(rename_all = "lowercase")]
+pub enum StartStop {
+    /// The fluid is set to the full shear profile at the start and to rest at the stop (the
+    /// Stokes-limit reading of the paper).
+    #[default]
+    Impulsive,
+    /// Only the walls start and stop; the fluid follows by momentum diffusion.
+    Walls,
+}
+
+/// The protocol: shear from an undeformed sphere, then stop and recover.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct ProtocolSection {
+    /// Duration of the shear phase as a strain kt. Default 10. Range (0, 1000].
+    pub shear_kt: Real,
+    /// Duration of the recovery phase, as kt with the shear rate of the shear phase.
+    /// Default 10. Range [0, 1000].
+    pub recovery_kt: Real,
+    /// `impulsive` (default) or `walls`.
+    pub start: StartStop,
+}
+
+impl Default for ProtocolSection {
+    fn default() -> Self {
+        ProtocolSection {
+            shear_kt: 10.0,
+            recovery_kt: 10.0,
+            start: StartStop::Impulsive,
+        }
+    }
+}
+
+/// The numerics a user may turn.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct NumericsSection {
+    /// Relaxation time of the outer fluid; with Re and the radius it fixes the shear rate and
+    /// so the number of steps (steps ∝ 1/(τ − ½)). Default 1.0. Range (0.5, 100].
+    pub tau: Real,
+    /// Body-force scheme: `paper` (Lallemand–Luo, eqs. 2.2–2.3, default) or `guo`.
+    pub forcing: String,
+    /// Immersed-boundary delta kernel: `cosine` (eq. 2.5, default) or `peskin4`.
+    pub kernel: String,
+}
+
+impl Default for NumericsSection {
+    fn default() -> Self {
+        NumericsSection {
+            tau: 1.0,
+            forcing: "paper".into(),
+            kernel: "cosine".into(),
+        }
+    }
+}
+
+/// The box.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct DomainSection {
+    /// Box size in units of the radius (x: flow, y: gradient, walls at both y faces; z).
+    /// Default [10, 10, 8] (the paper's). Each in [2.5, 40].
+    pub size_radii: [Real; 3],
+}
+
+impl Default for DomainSection {
+    fn default() -> Self {
+        DomainSection {
+            size_radii: [10.0, 10.0, 8.0],
+        }
+    }
+}
+
+/// Output cadence and the stability observer's tolerance.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields, default)]
+pub struct OutputSection {
+    /// Interval of the time series, in kt. Default 0.01. Range (0, 100].
+    pub sample_every_kt: Real,
+    /// Interval of checkpoints, in kt; 0 = none. Default 1. Range [0, 1000].
+    pub checkpoint_every_kt: Real,
+    /// Interval of ParaView output, in kt; 0 = none (default). Range [0, 1000].
+    pub vtk_every_kt: Real,
+    /// Largest accepted relative volume drift |V/V₀ − 1| before the run stops. Default 0.05.
+    /// Range (0, 1].
+    pub max_volume_drift: Real,
+}
+
+impl Default for OutputSection {
+    fn default() -> Self {
+        OutputSection {
+            sample_every_kt: 0.01,
+            checkpoint_every_kt: 1.0,
+            vtk_every_kt: 0.0,
+            max_volume_drift: 0.05,
+        }
+    }
+}
+
+/// A whole scene.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
+#[serde(deny_unknown_fields, default)]
+pub struct Scene {
+    pub capsule: CapsuleSection,
+    pub physics: PhysicsSection,
+    pub protocol: ProtocolSection,
+    pub numerics: NumericsSection,
+    pub domain: DomainSection,
+    pub output: OutputSection,
+}
+
+/// A scene that cannot run, naming the field and the bound.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum SceneError {
+    #[error("scene file: {0}")]
+    Parse(String),
+    #[error("{field} = {value}: {bound}")]
+    Field {
+        field: String,
+        value: String,
+        bound: String,
+    },
+}
+
+impl From<units::UnitsError> for SceneError {
+    fn from(e: units::UnitsError) -> Self {
+        SceneError::Field {
+            field: e.name,
+            value: e.value,
+            bound: e.bound,
+        }
+    }
+}
+
+fn range(field: &str, v: Real, lo: Real, hi: Real, lo_open: bool) -> Result<(), SceneError> {
+    let ok = v.is_finite() || (v == Real::INFINITY && hi == Real::INFINITY);
+    let above = if lo_open { v > lo } else { v >= lo };
+    if !(ok && above && v <= hi) {
+        let l = if lo_open { "(" } else { "[" };
+        return Err(SceneError::Field {
+            field: field.into(),
+            value: v.to_string(),
+            bound: format!("must lie in {l}{lo}, {hi}]"),
+        });
+    }
+    Ok(())
+}
+
+impl Scene {
+    /// Parses TOML text; unknown keys and wrong types are errors naming the key.
+    pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
+        toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string().trim_end().to_string()))
+    }
+
+    pub fn to_toml(&self) -> String {
+        toml::to_string(self).expect("a scene always serialises")
+    }
+
+    /// Checks every value against its documented range.
+    pub fn validate(&self) -> Result<(), SceneError> {
+        let c = &self.capsule;
+        range("capsule.radius", c.radius, 3.0, 64.0, false)?;
+        if !(1..=6).contains(&c.mesh_level) {
+            return Err(SceneError::Field {
+                field: "capsule.mesh_level".into(),
+                value: c.mesh_level.to_string(),
+                bound: "must lie in 1..=6".into(),
+            });
+        }
+        let p = &self.physics;
+        range("physics.Ca", p.ca, 0.0, 2.0, true)?;
+        range("physics.Re", p.re, 0.0, 10.0, true)?;
+        range("physics.V", p.v, 0.01, 100.0, false)?;
+        range("physics.eta", p.eta, 0.0, 1000.0, false)?;
+        range("physics.Eb", p.eb, 0.0, 10.0, false)?;
+        range("physics.G", p.g, 0.0, Real::INFINITY, true)?;
+        range("physics.c0", p.c0, -10.0, 10.0, false)?;
+        let q = &self.protocol;
+        range("protocol.shear_kt", q.shear_kt, 0.0, 1000.0, true)?;
+        range("protocol.recovery_kt", q.recovery_kt, 0.0, 1000.0, false)?;
+        let n = &self.numerics;
+        range("numerics.tau", n.tau, 0.5, 100.0, true)?;
+        if !matches!(n.forcing.as_str(), "paper" | "guo") {
+            return Err(SceneError::Field {
+                field: "numerics.forcing".into(),
+                value: n.forcing.clone(),
+                bound: "must be `paper` or `guo`".into(),
+            });
+        }
+        if !matches!(n.kernel.as_str(), "cosine" | "peskin4") {
+            return Err(SceneError::Field {
+                field: "numerics.kernel".into(),
+                value: n.kernel.clone(),
+                bound: "must be `cosine` or `peskin4`".into(),
+            });
+        }
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            range(
+                &format!("domain.size_radii ({axis})"),
+                self.domain.size_radii[i],
+                2.5,
+                40.0,
+                false,
+            )?;
+        }
+        let o = &self.output;
+        range(
+            "output.sample_every_kt",
+            o.sample_every_kt,
+            0.0,
+            100.0,
+            true,
+        )?;
+        range(
+            "output.checkpoint_every_kt",
+            o.checkpoint_every_kt,
+            0.0,
+            1000.0,
+            false,
+        )?;
+        range("output.vtk_every_kt", o.vtk_every_kt, 0.0, 1000.0, false)?;
+        range(
+            "output.max_volume_drift",
+            o.max_volume_drift,
+            0.0,
+            1.0,
+            true,
+        )?;
+        Ok(())
+    }
+
+    pub fn dimensionless(&self) -> Dimensionless {
+        let p = &self.physics;
+        Dimensionless {
+            ca: p.ca,
+            re: p.re,
+            v: p.v,
+            eta: p.eta,
+            eb: p.eb,
+            g: p.g,
+            c0: p.c0,
+        }
+    }
+
+    /// Validates and converts to lattice units (the one place where that happens).
+    pub fn lattice_units(&self) -> Result<LatticeUnits, SceneError> {
+        self.validate()?;
+        let u = units::derive(
+            self.capsule.radius,
+            self.domain.size_radii,
+            &self.dimensionless(),
+            self.numerics.tau,
+            self.protocol.shear_kt,
+            self.protocol.recovery_kt,
+        )?;
+        Ok(u)
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_fixed_keys_alone_give_the_paper_setup() {
+        let s = Scene::from_toml(
+            "[capsule]\nradius = 12.5\nmesh_level = 4\n[physics]\nCa = 0.05\nRe = 0.05\nV = 1.0\neta = 0.0\nEb = 0.0\nG = 50.0\nc0 = 0.0\n[protocol]\nshear_kt = 10.0\nrecovery_kt = 10.0\n",
+        )
+        .unwrap();
+        assert_eq!(s, Scene::default());
+        let u = s.lattice_units().unwrap();
+        assert_eq!((u.nx, u.ny, u.nz), (125, 125, 100));
+        assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    }
+
+    #[test]
+    fn unknown_keys_wrong_types_and_ranges_name_the_field() {
+        let e = Scene::from_toml("[physics]\nCa = 0.05\nca = 1\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("ca"), "{e}");
+        let e = Scene::from_toml("[capsule]\nradius = \"big\"\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("radius"), "{e}");
+        let e = Scene::from_toml("[physics]\nCa = nan\n")
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("physics.Ca"), "{e}");
+        let e = Scene::from_toml("[capsule]\nmesh_level = 9\n")
+            .unwrap()
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("capsule.mesh_level"), "{e}");
+        let s = Scene::from_toml("[physics]\nG = inf\neta = 10\n").unwrap();
+        assert!(s.validate().is_ok());
+        assert_eq!(s.lattice_units().unwrap().tau1, None);
+    }
+}

@@ -1,0 +1,196 @@
+//! Dimensionless inputs → lattice units, in one place. Lattice units: h = dt = 1, ρ = 1, so a
+//! dynamic viscosity equals its kinematic viscosity ν = (τ − ½)/3.
+//!
+//! Definitions (paper §3): Ca = μ_a k a / E_s, Re = ρ a² k / μ_a, V = μ_c/μ_a,
+//! η = μ_s/(a μ_c) (the paper's definition: membrane viscosity over radius × **inner** fluid
+//! viscosity), Eb = E_B/(a² E_s), G = E_m/E_s, c₀ in units of 1/a. E_s is the paper's
+//! modulus, three times the small-strain surface shear modulus (G_s = E_s/3).
+//!
+//! Given the radius a (nodes) and the outer relaxation time τ_a, the outer viscosity is fixed,
+//! Re fixes the shear rate k = Re ν_a / a², and Ca, Eb, G, η the moduli and μ_s. The SLS
+//! relaxation time is τ₁ = μ_s/E_m (the paper prints E_m/μ_s, which is not a time).
+
+use crate::lbm::lattice::{checked_rate, MAX_WALL_SPEED};
+use crate::Real;
+use serde::{Deserialize, Serialize};
+
+/// The dimensionless parameters of a capsule in shear flow.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct Dimensionless {
+    pub ca: Real,
+    pub re: Real,
+    pub v: Real,
+    pub eta: Real,
+    pub eb: Real,
+    /// E_m/E_s; infinite means the Kelvin–Voigt limit.
+    pub g: Real,
+    /// Spontaneous curvature in units of 1/a.
+    pub c0: Real,
+}
+
+/// Everything the lattice and the membrane need, derived from [`Dimensionless`]; printed by
+/// `capsule check` and saved with every run.
+#[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
+pub struct LatticeUnits {
+    /// Capsule radius (nodes).
+    pub a: Real,
+    pub nx: usize,
+    pub ny: usize,
+    pub nz: usize,
+    /// Outer and inner relaxation times and kinematic viscosities.
+    pub tau_outer: Real,
+    pub tau_inner: Real,
+    pub nu_outer: Real,
+    pub nu_inner: Real,
+    /// Shear rate k (1/step) and the wall speed kH/2 with H = ny.
+    pub k: Real,
+    pub wall_speed: Real,
+    /// Wall speed over the lattice sound speed 1/√3.
+    pub wall_mach: Real,
+    /// The paper's elastic modulus E_s (= 3 G_s) and the bending modulus E_B.
+    pub e_s: Real,
+    pub e_b: Real,
+    /// Membrane viscosity μ_s, Maxwell modulus E_m = G E_s, SLS relaxation time τ₁ = μ_s/E_m
+    /// (steps); `None` where there is no membrane viscosity or in the Kelvin–Voigt limit.
+    pub mu_s: Real,
+    pub e_m: Option<Real>,
+    pub tau1: Option<Real>,
+    /// Spontaneous curvature (1/node).
+    pub c0: Real,
+    /// Steps of the shear and recovery phases.
+    pub steps_shear: u64,
+    pub steps_recovery: u64,
+}
+
+/// A dimensionless input that cannot be turned into a valid lattice, naming it.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+#[error("{name} = {value}: {bound}")]
+pub struct UnitsError {
+    pub name: String,
+    pub value: String,
+    pub bound: String,
+}
+
+fn err(name: &str, value: impl std::fmt::Display, bound: impl Into<String>) -> UnitsError {
+    UnitsError {
+        name: name.into(),
+        value: value.to_string(),
+        bound: bound.into(),
+    }
+}
+
+/// Derives the lattice parameters. `box_radii` is the domain in units of a (the paper:
+/// 10 × 10 × 8), `tau_outer` the outer relaxation time, `kt` the shear and recovery strains.
+pub fn derive(
+    a: Real,
+    box_radii: [Real; 3],
+    d: &Dimensionless,
+    tau_outer: Real,
+    shear_kt: Real,
+    recovery_kt: Real,
+) -> Result<LatticeUnits, UnitsError> {
+    checked_rate("numerics.tau", tau_outer)
+        .map_err(|e| err("numerics.tau", tau_outer, e.to_string()))?;
+    let nu_a = (tau_outer - 0.5) / 3.0;
+    let n = |r: Real| (r * a).round() as usize;
+    let (nx, ny, nz) = (n(box_radii[0]), n(box_radii[1]), n(box_radii[2]));
+    let k = d.re * nu_a / (a * a);
+    let e_s = nu_a * k * a / d.ca;
+    let nu_c = d.v * nu_a;
+    let tau_inner = 3.0 * nu_c + 0.5;
+    checked_rate("tau_inner", tau_inner).map_err(|e| {
+        err(
+            "physics.V",
+            d.v,
+            format!("gives an inner relaxation time tau_inner = {tau_inner}: {e}"),
+        )
+    })?;
+    let wall_speed = 0.5 * k * ny as Real;
+    if wall_speed > MAX_WALL_SPEED {
+        return Err(err(
+            "physics.Re",
+            d.re,
+            format!("wall speed kH/2 = {wall_speed:.4} exceeds Mach 0.1 ({MAX_WALL_SPEED:.4}); lower Re or tau, or the radius"),
+        ));
+    }
+    let mu_s = d.eta * a * nu_c;
+    let (e_m, tau1) = if d.eta > 0.0 && d.g.is_finite() {
+        let e_m = d.g * e_s;
+        (Some(e_m), Some(mu_s / e_m))
+    } else {
+        (None, None)
+    };
+    Ok(LatticeUnits {
+        a,
+        nx,
+        ny,
+        nz,
+        tau_outer,
+        tau_inner,
+        nu_outer: nu_a,
+        nu_inner: nu_c,
+        k,
+        wall_speed,
+        wall_mach: wall_speed * 3f64.sqrt(),
+        e_s,
+        e_b: d.eb * a * a * e_s,
+        mu_s,
+        e_m,
+        tau1,
+        c0: d.c0 / a,
+        steps_shear: (shear_kt / k).round() as u64,
+        steps_recovery: (recovery_kt / k).round() as u64,
+    })
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn paper() -> Dimensionless {
+        Dimensionless {
+            ca: 0.05,
+            re: 0.05,
+            v: 5.0,
+            eta: 10.0,
+            eb: 0.025,
+            g: 50.0,
+            c0: 0.0,
+        }
+    }
+
+    #[test]
+    fn round_trip_of_the_dimensionless_groups() {
+        let d = paper();
+        let u = derive(12.5, [10.0, 10.0, 8.0], &d, 1.0, 10.0, 5.0).unwrap();
+        assert_eq!((u.nx, u.ny, u.nz), (125, 125, 100));
+        let mu_a = u.nu_outer;
+        let close = |a: Real, b: Real| (a - b).abs() <= 1e-12 * b.abs();
+        assert!(close(mu_a * u.k * u.a / u.e_s, d.ca));
+        assert!(close(u.a * u.a * u.k / mu_a, d.re));
+        assert!(close(u.nu_inner / mu_a, d.v));
+        assert!(close(u.mu_s / (u.a * u.nu_inner), d.eta));
+        assert!(close(u.e_b / (u.a * u.a * u.e_s), d.eb));
+        assert!(close(u.e_m.unwrap() / u.e_s, d.g));
+        // τ₁ = μ_s/E_m has the unit of time: E_m τ₁ = μ_s.
+        assert!(close(u.e_m.unwrap() * u.tau1.unwrap(), u.mu_s));
+        assert!(
+            close(u.steps_shear as Real * u.k, 10.0)
+                || (u.steps_shear as Real * u.k - 10.0).abs() < u.k
+        );
+    }
+
+    #[test]
+    fn bad_inputs_name_the_field() {
+        let mut d = paper();
+        d.v = 0.001;
+        let e = derive(12.5, [10.0, 10.0, 8.0], &d, 0.51, 1.0, 1.0).unwrap_err();
+        assert_eq!(e.name, "physics.V");
+        let e = derive(12.5, [10.0, 10.0, 8.0], &paper(), 0.5, 1.0, 1.0).unwrap_err();
+        assert_eq!(e.name, "numerics.tau");
+        let mut d = paper();
+        d.re = 500.0;
+        let e = derive(12.5, [10.0, 10.0, 8.0], &d, 1.0, 1.0, 1.0).unwrap_err();
+        assert_eq!(e.name, "physics.Re");
+    }
+}
