@@ -5,7 +5,10 @@ use std::path::PathBuf;
 
 /// `target/verification/<case>/`, created.
 pub fn out_dir(case: &str) -> PathBuf {
-    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("target").join("verification").join(case);
+    let dir = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target")
+        .join("verification")
+        .join(case);
     std::fs::create_dir_all(&dir).expect("create verification output folder");
     dir
 }

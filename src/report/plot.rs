@@ -21,10 +21,18 @@ pub struct Series {
 
 impl Series {
     pub fn line(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, style: Style::Line }
+        Self {
+            name: name.into(),
+            points,
+            style: Style::Line,
+        }
     }
     pub fn points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
-        Self { name: name.into(), points, style: Style::Points }
+        Self {
+            name: name.into(),
+            points,
+            style: Style::Points,
+        }
     }
 }
 
@@ -48,7 +56,11 @@ pub struct Plot {
 }
 
 impl Plot {
-    pub fn new(title: impl Into<String>, x_label: impl Into<String>, y_label: impl Into<String>) -> Self {
+    pub fn new(
+        title: impl Into<String>,
+        x_label: impl Into<String>,
+        y_label: impl Into<String>,
+    ) -> Self {
         Self {
             title: title.into(),
             x_label: x_label.into(),
@@ -90,7 +102,12 @@ impl Plot {
                 (pts, s)
             })
             .collect();
-        let (mut x0, mut x1, mut y0, mut y1) = (f64::INFINITY, f64::NEG_INFINITY, f64::INFINITY, f64::NEG_INFINITY);
+        let (mut x0, mut x1, mut y0, mut y1) = (
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+        );
         for (pts, _) in &data {
             for &(x, y) in pts {
                 x0 = x0.min(x);
@@ -103,7 +120,11 @@ impl Plot {
             (x0, x1, y0, y1) = (0.0, 1.0, 0.0, 1.0);
         }
         let pad = |a: f64, b: f64| {
-            let d = if b > a { (b - a) * 0.05 } else { a.abs().max(1.0) * 0.05 };
+            let d = if b > a {
+                (b - a) * 0.05
+            } else {
+                a.abs().max(1.0) * 0.05
+            };
             (a - d, b + d)
         };
         let (x0, x1) = pad(x0, x1);
@@ -136,7 +157,9 @@ impl Plot {
                         .draw_series(LineSeries::new(pts, color.stroke_width(2)))
                         .map_err(err)?
                         .label(s.name.clone())
-                        .legend(move |(x, y)| PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2)));
+                        .legend(move |(x, y)| {
+                            PathElement::new(vec![(x, y), (x + 20, y)], color.stroke_width(2))
+                        });
                 }
                 Style::Points => {
                     chart

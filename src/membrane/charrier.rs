@@ -1,0 +1,366 @@
+//! Membrane forces by finite elements in a common plane (Charrier, Shrivastava & Wu 1989;
+//! paper §2.4, eq. 2.16).
+//!
+//! Each triangle's reference shape is laid into its own plane once (vertex 0 at the origin,
+//! edge 0→1 along the first axis), which fixes the linear shape functions `N_i` and their
+//! gradients. Every step the deformed triangle is laid the same way into a plane; the two
+//! planes are the "common plane" of Charrier et al., in which `F = Σ_i p_i ⊗ ∇N_i` is the
+//! 2×2 deformation gradient. The principle of virtual displacements gives the force on node i,
+//! `f_i = −A₀ P ∇N_i` (eq. 2.16 with σF⁻ᵀ = P and V_vol = A₀·thickness absorbed in the
+//! membrane moduli), which is mapped back to 3D with the deformed plane's basis and summed.
+//! The nodal forces are the forces the membrane exerts on its nodes (−∂E/∂x for the elastic
+//! part): they are what the immersed boundary method spreads to the fluid.
+
+use crate::Real;
+use nalgebra::{Matrix2, Vector2, Vector3};
+
+use super::helfrich::{Bending, Helfrich};
+use super::laws::{piola, strain_energy, ElementHistory, Law, StepCoefficients};
+use super::mesh::{Mesh, NO_NEIGHBOUR};
+use super::MembraneError;
+
+/// J below this (relative to the reference area) is treated as a degenerate element.
+const J_MIN: Real = 1e-10;
+
+#[allow(non_snake_case)]
+#[derive(Clone, Copy, Debug)]
+struct Element {
+    /// ∇N_i in the reference plane.
+    dN: [Vector2<Real>; 3],
+    area0: Real,
+}
+
+/// A capsule membrane: the reference mesh, the constitutive law, optional bending, the
+/// per-element history (viscoelastic laws only) and the scratch buffers of the force kernels.
+#[derive(Clone, Debug)]
+pub struct Membrane {
+    mesh: Mesh,
+    law: Law,
+    elements: Vec<Element>,
+    history: Vec<ElementHistory>,
+    history_next: Vec<ElementHistory>,
+    bending: Option<Helfrich>,
+    tri_normals: Vec<Vector3<Real>>,
+    scratch: Vec<Vector3<Real>>,
+}
+
+impl Membrane {
+    /// `reference` is the stress-free shape. Errors name the offending parameter or element.
+    pub fn new(
+        reference: Mesh,
+        law: Law,
+        bending: Option<Bending>,
+    ) -> Result<Membrane, MembraneError> {
+        law.validate()?;
+        let mut elements = Vec::with_capacity(reference.n_triangles());
+        for (e, t) in reference.triangles.iter().enumerate() {
+            let x = [
+                reference.vertices[t[0] as usize],
+                reference.vertices[t[1] as usize],
+                reference.vertices[t[2] as usize],
+            ];
+            let (p1, p2, _, _, area2) = lay_flat(&x);
+            if !(area2 > 0.0) {
+                return Err(MembraneError::InvertedElement {
+                    element: e,
+                    area_ratio: 0.0,
+                });
+            }
+            // Dm = [p1 p2] (columns); the rows of Dm⁻¹ are ∇N_1, ∇N_2.
+            let dm_inv = Matrix2::new(p1.x, p2.x, p1.y, p2.y).try_inverse().ok_or(
+                MembraneError::InvertedElement {
+                    element: e,
+                    area_ratio: 0.0,
+                },
+            )?;
+            let dn1 = Vector2::new(dm_inv[(0, 0)], dm_inv[(0, 1)]);
+            let dn2 = Vector2::new(dm_inv[(1, 0)], dm_inv[(1, 1)]);
+            elements.push(Element {
+                dN: [-dn1 - dn2, dn1, dn2],
+                area0: 0.5 * area2,
+            });
+        }
+        let history = if law.has_history() {
+            vec![ElementHistory::default(); elements.len()]
+        } else {
+            Vec::new()
+        };
+        let bending = match bending {
+            Some(b) => Some(Helfrich::new(&reference, b)?),
+            None => None,
+        };
+        let n = reference.n_vertices();
+        let nt = reference.n_triangles();
+        Ok(Membrane {
+            history_next: history.clone(),
+            history,
+            law,
+            elements,
+            bending,
+            tri_normals: vec![Vector3::zeros(); nt],
+            scratch: vec![Vector3::zeros(); n],
+            mesh: reference,
+        })
+    }
+
+    pub fn reference(&self) -> &Mesh {
+        &self.mesh
+    }
+
+    pub fn law(&self) -> &Law {
+        &self.law
+    }
+
+    pub fn bending(&self) -> Option<&Helfrich> {
+        self.bending.as_ref()
+    }
+
+    /// Per-element viscoelastic memory (empty for a purely elastic membrane), for checkpoints.
+    pub fn history(&self) -> &[ElementHistory] {
+        &self.history
+    }
+
+    /// Restores a checkpointed history.
+    pub fn set_history(&mut self, history: Vec<ElementHistory>) -> Result<(), MembraneError> {
+        if history.len() != self.history.len() {
+            return Err(MembraneError::HistoryLength {
+                expected: self.history.len(),
+                got: history.len(),
+            });
+        }
+        self.history_next.copy_from_slice(&history);
+        self.history = history;
+        Ok(())
+    }
+
+    /// Total nodal force (elastic + viscous + bending) at `positions`, written into `out`.
+    /// Advances the viscoelastic history by one step of length `dt` (the previous call's
+    /// shape is the start of the step; `dt = 0` is an instantaneous jump for the SLS).
+    pub fn forces(
+        &mut self,
+        positions: &[Vector3<Real>],
+        dt: Real,
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.total(positions, dt, true, out)
+    }
+
+    /// As [`Membrane::forces`], but the history is left as it was: a pure function of the
+    /// state, for tests and for trial evaluations.
+    pub fn forces_no_update(
+        &mut self,
+        positions: &[Vector3<Real>],
+        dt: Real,
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.total(positions, dt, false, out)
+    }
+
+    fn total(
+        &mut self,
+        positions: &[Vector3<Real>],
+        dt: Real,
+        commit: bool,
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.elastic_forces(positions, dt, commit, out)?;
+        if let Some(b) = self.bending.as_mut() {
+            b.forces(&self.mesh, positions, &mut self.scratch)?;
+            for (o, s) in out.iter_mut().zip(&self.scratch) {
+                *o += s;
+            }
+        }
+        Ok(())
+    }
+
+    /// The bending contribution alone (zero if the membrane has no bending).
+    pub fn bending_forces(
+        &mut self,
+        positions: &[Vector3<Real>],
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.check_lengths(positions, out)?;
+        match self.bending.as_mut() {
+            Some(b) => b.forces(&self.mesh, positions, out),
+            None => {
+                out.fill(Vector3::zeros());
+                Ok(())
+            }
+        }
+    }
+
+    /// Elastic plus viscous (membrane viscosity) forces of the finite elements.
+    /// `commit` advances the history.
+    #[allow(non_snake_case)]
+    pub fn elastic_forces(
+        &mut self,
+        positions: &[Vector3<Real>],
+        dt: Real,
+        commit: bool,
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.check_lengths(positions, out)?;
+        let coeffs = StepCoefficients::new(&self.law, dt)?;
+        let g0 = self.law.g0();
+        self.triangle_normals(positions);
+        out.fill(Vector3::zeros());
+        let with_history = !self.history.is_empty();
+        for (e, t) in self.mesh.triangles.iter().enumerate() {
+            let el = &self.elements[e];
+            let x = [
+                positions[t[0] as usize],
+                positions[t[1] as usize],
+                positions[t[2] as usize],
+            ];
+            let (p1, p2, e1, e2, area2) = lay_flat(&x);
+            let J = self.signed_area_ratio(e, 0.5 * area2 / el.area0);
+            if !(J > J_MIN) {
+                return Err(MembraneError::InvertedElement {
+                    element: e,
+                    area_ratio: J,
+                });
+            }
+            // p0 = 0 in the deformed plane.
+            let F = p1 * el.dN[1].transpose() + p2 * el.dN[2].transpose();
+            let F_invT = Matrix2::new(F[(1, 1)], -F[(1, 0)], -F[(0, 1)], F[(0, 0)]) / J;
+            let hist = if with_history {
+                Some(&self.history[e])
+            } else {
+                None
+            };
+            let (P, next) = piola(g0, &coeffs, &F, J, &F_invT, hist);
+            if let Some(n) = next {
+                self.history_next[e] = n;
+            }
+            for i in 0..3 {
+                let f = -el.area0 * (P * el.dN[i]);
+                out[t[i] as usize] += f.x * e1 + f.y * e2;
+            }
+        }
+        if commit && with_history {
+            std::mem::swap(&mut self.history, &mut self.history_next);
+        }
+        Ok(())
+    }
+
+    /// The neo-Hookean strain energy Σ A₀ W(F) (the viscous part stores no energy).
+    #[allow(non_snake_case)]
+    pub fn elastic_energy(&mut self, positions: &[Vector3<Real>]) -> Result<Real, MembraneError> {
+        if positions.len() != self.mesh.n_vertices() {
+            return Err(MembraneError::Length {
+                expected: self.mesh.n_vertices(),
+                got: positions.len(),
+            });
+        }
+        let g0 = self.law.g0();
+        self.triangle_normals(positions);
+        let mut energy = 0.0;
+        for (e, t) in self.mesh.triangles.iter().enumerate() {
+            let el = &self.elements[e];
+            let x = [
+                positions[t[0] as usize],
+                positions[t[1] as usize],
+                positions[t[2] as usize],
+            ];
+            let (p1, p2, _, _, area2) = lay_flat(&x);
+            let J = self.signed_area_ratio(e, 0.5 * area2 / el.area0);
+            if !(J > J_MIN) {
+                return Err(MembraneError::InvertedElement {
+                    element: e,
+                    area_ratio: J,
+                });
+            }
+            let F = p1 * el.dN[1].transpose() + p2 * el.dN[2].transpose();
+            energy += el.area0 * strain_energy(g0, &F, J);
+        }
+        Ok(energy)
+    }
+
+    /// Helfrich energy (E_B/2) Σ A_i (2κ_i − c₀)² (zero without bending).
+    pub fn bending_energy(&mut self, positions: &[Vector3<Real>]) -> Result<Real, MembraneError> {
+        match self.bending.as_mut() {
+            Some(b) => b.energy(&self.mesh, positions),
+            None => Ok(0.0),
+        }
+    }
+
+    fn check_lengths(
+        &self,
+        positions: &[Vector3<Real>],
+        out: &[Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        let n = self.mesh.n_vertices();
+        if positions.len() != n {
+            return Err(MembraneError::Length {
+                expected: n,
+                got: positions.len(),
+            });
+        }
+        if out.len() != n {
+            return Err(MembraneError::Length {
+                expected: n,
+                got: out.len(),
+            });
+        }
+        Ok(())
+    }
+
+    fn triangle_normals(&mut self, positions: &[Vector3<Real>]) {
+        for (n, t) in self.tri_normals.iter_mut().zip(&self.mesh.triangles) {
+            let (a, b, c) = (
+                positions[t[0] as usize],
+                positions[t[1] as usize],
+                positions[t[2] as usize],
+            );
+            *n = (b - a).cross(&(c - a));
+        }
+    }
+
+    /// The area ratio J of element `e`, negative when the element is turned over relative to
+    /// its edge neighbours (its normal opposes the sum of theirs). Laid flat on its own, a
+    /// triangle always has J ≥ 0, so orientation has to come from the surrounding surface;
+    /// the sum of three neighbours keeps honest folds below 90° from being flagged.
+    fn signed_area_ratio(&self, e: usize, ratio: Real) -> Real {
+        let nb = self.mesh.triangle_neighbours(e);
+        let mut s = Vector3::zeros();
+        for k in nb {
+            if k != NO_NEIGHBOUR {
+                s += self.tri_normals[k as usize];
+            }
+        }
+        if s.dot(&self.tri_normals[e]) < 0.0 {
+            -ratio
+        } else {
+            ratio
+        }
+    }
+}
+
+/// Lays a triangle into its plane: vertex 0 at the origin, edge 0→1 along the first axis.
+/// Returns the 2D positions of vertices 1 and 2, the plane's 3D basis (e1, e2), and twice the
+/// area.
+#[inline]
+fn lay_flat(
+    x: &[Vector3<Real>; 3],
+) -> (
+    Vector2<Real>,
+    Vector2<Real>,
+    Vector3<Real>,
+    Vector3<Real>,
+    Real,
+) {
+    let d1 = x[1] - x[0];
+    let d2 = x[2] - x[0];
+    let l1 = d1.norm();
+    let e1 = d1 / l1;
+    let n = d1.cross(&d2);
+    let area2 = n.norm();
+    let e2 = (n / area2).cross(&e1);
+    (
+        Vector2::new(l1, 0.0),
+        Vector2::new(d2.dot(&e1), d2.dot(&e2)),
+        e1,
+        e2,
+        area2,
+    )
+}

@@ -1,0 +1,308 @@
+//! Helfrich bending (paper §2.5, eqs. 2.17–2.21).
+//!
+//! **Sign convention** (the paper's eqs. 2.17, 2.18 and 2.19 are mutually inconsistent):
+//! n̂ is the outward normal and the mean curvature κ = (κ₁ + κ₂)/2 is positive on a sphere
+//! (κ = 1/a, κ_g = 1/a²). Δ_LB is the usual, negative semi-definite Laplace–Beltrami
+//! operator, discretised with cotangent weights, `Δf(p) = (1/A) Σ_j ω_j (f_j − f_p)`,
+//! ω_j = (cot α_j + cot β_j)/2 (eq. 2.20; the paper's eq. 2.19 has the opposite sign), so that
+//! Δz = −2z/a² on a sphere. The energy is eq. 2.17 as printed,
+//! `W_b = (E_B/2) ∫ (2κ − c₀)² dS`, whose restoring force density (−δW/δx per area) is
+//!
+//! `f_b = E_B [(2κ − c₀)(2κ² − 2κ_g + c₀κ) + 2Δκ] n̂`.
+//!
+//! This is the paper's eq. 2.18 with c₀ → −c₀: the paper's 2.18 is the force of the energy
+//! (2κ + c₀)². On a sphere `f_b = E_B c₀ κ (2κ − c₀) n̂`, zero for c₀ = 0 and for the sphere of
+//! zero energy, c₀ = 2/a; a perturbation r = a(1 + εY_l) is pushed back by
+//! −E_B ε(l−1)l(l+1)(l+2)Y_l/a³ (the verification cases check both).
+//!
+//! κ and κ_g come from a least-squares quadratic fit `w = Au² + Buv + Cv² + Du + Ev` over the
+//! one ring in a tangent frame (refitted once in the frame of the fitted normal); the nodal
+//! force is f_b times the mixed Voronoi area of Meyer et al. (eq. 2.21 for non-obtuse
+//! triangles).
+
+use crate::Real;
+use nalgebra::{Matrix5, Vector3, Vector5};
+
+use super::mesh::Mesh;
+use super::MembraneError;
+
+/// Bending parameters: modulus `e_b` (energy) and spontaneous curvature `c0` (1/length) in
+/// the convention of the module docs (c₀ = 2/a makes a sphere of radius a stress-free).
+#[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
+pub struct Bending {
+    pub e_b: Real,
+    pub c0: Real,
+}
+
+/// Helfrich force kernel with its per-node scratch (curvatures, normals, areas).
+#[derive(Clone, Debug)]
+pub struct Helfrich {
+    pub params: Bending,
+    kappa: Vec<Real>,
+    kappa_g: Vec<Real>,
+    normal: Vec<Vector3<Real>>,
+    area: Vec<Real>,
+    lap: Vec<Real>,
+}
+
+impl Helfrich {
+    pub fn new(mesh: &Mesh, params: Bending) -> Result<Helfrich, MembraneError> {
+        if !(params.e_b > 0.0 && params.e_b.is_finite()) {
+            return Err(MembraneError::BadParameter {
+                name: "E_B",
+                value: params.e_b,
+            });
+        }
+        if !params.c0.is_finite() {
+            return Err(MembraneError::BadParameter {
+                name: "c0",
+                value: params.c0,
+            });
+        }
+        if !mesh.is_closed() {
+            return Err(MembraneError::OpenMesh);
+        }
+        for v in 0..mesh.n_vertices() {
+            if mesh.ring(v).len() < 3 {
+                return Err(MembraneError::SmallRing { vertex: v });
+            }
+        }
+        let n = mesh.n_vertices();
+        Ok(Helfrich {
+            params,
+            kappa: vec![0.0; n],
+            kappa_g: vec![0.0; n],
+            normal: vec![Vector3::zeros(); n],
+            area: vec![0.0; n],
+            lap: vec![0.0; n],
+        })
+    }
+
+    /// Mean curvature, Gaussian curvature, outward normal and mixed area at every node.
+    pub fn update_geometry(
+        &mut self,
+        mesh: &Mesh,
+        positions: &[Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        mixed_areas(mesh, positions, &mut self.area);
+        for v in 0..mesh.n_vertices() {
+            let (k, kg, n) = fit_curvature(mesh, positions, v);
+            if !(k.is_finite() && kg.is_finite() && self.area[v] > 0.0) {
+                return Err(MembraneError::BadCurvature { vertex: v });
+            }
+            self.kappa[v] = k;
+            self.kappa_g[v] = kg;
+            self.normal[v] = n;
+        }
+        Ok(())
+    }
+
+    /// Mean curvatures of the last geometry update.
+    pub fn kappa(&self) -> &[Real] {
+        &self.kappa
+    }
+    pub fn kappa_g(&self) -> &[Real] {
+        &self.kappa_g
+    }
+    pub fn normals(&self) -> &[Vector3<Real>] {
+        &self.normal
+    }
+    pub fn areas(&self) -> &[Real] {
+        &self.area
+    }
+    /// Δ_LB κ of the last force evaluation.
+    pub fn laplacian_kappa(&self) -> &[Real] {
+        &self.lap
+    }
+
+    /// Nodal bending forces (density × mixed area) into `out`.
+    #[allow(non_snake_case)]
+    pub fn forces(
+        &mut self,
+        mesh: &Mesh,
+        positions: &[Vector3<Real>],
+        out: &mut [Vector3<Real>],
+    ) -> Result<(), MembraneError> {
+        self.update_geometry(mesh, positions)?;
+        cotan_laplacian(mesh, positions, &self.kappa, &self.area, &mut self.lap);
+        let Bending { e_b: E_B, c0 } = self.params;
+        for v in 0..mesh.n_vertices() {
+            let (kappa, kappa_g) = (self.kappa[v], self.kappa_g[v]);
+            let density = E_B
+                * ((2.0 * kappa - c0) * (2.0 * kappa * kappa - 2.0 * kappa_g + c0 * kappa)
+                    + 2.0 * self.lap[v]);
+            out[v] = density * self.area[v] * self.normal[v];
+        }
+        Ok(())
+    }
+
+    /// (E_B/2) Σ A_i (2κ_i − c₀)².
+    pub fn energy(
+        &mut self,
+        mesh: &Mesh,
+        positions: &[Vector3<Real>],
+    ) -> Result<Real, MembraneError> {
+        self.update_geometry(mesh, positions)?;
+        let Bending { e_b, c0 } = self.params;
+        Ok(0.5
+            * e_b
+            * self
+                .kappa
+                .iter()
+                .zip(&self.area)
+                .map(|(k, a)| a * (2.0 * k - c0).powi(2))
+                .sum::<Real>())
+    }
+}
+
+fn cot(a: Vector3<Real>, b: Vector3<Real>) -> Real {
+    a.dot(&b) / a.cross(&b).norm()
+}
+
+/// Mixed Voronoi areas of Meyer et al. (2003): the Voronoi part of each incident triangle
+/// (eq. 2.21) when it is non-obtuse, else half or a quarter of the triangle, so the areas
+/// tile the surface exactly.
+pub fn mixed_areas(mesh: &Mesh, positions: &[Vector3<Real>], out: &mut [Real]) {
+    out.fill(0.0);
+    for t in &mesh.triangles {
+        let idx = [t[0] as usize, t[1] as usize, t[2] as usize];
+        let x = [positions[idx[0]], positions[idx[1]], positions[idx[2]]];
+        let area = 0.5 * (x[1] - x[0]).cross(&(x[2] - x[0])).norm();
+        for i in 0..3 {
+            let (p, q, r) = (x[i], x[(i + 1) % 3], x[(i + 2) % 3]);
+            let obtuse_here = (q - p).dot(&(r - p)) < 0.0;
+            let obtuse_q = (p - q).dot(&(r - q)) < 0.0;
+            let obtuse_r = (p - r).dot(&(q - r)) < 0.0;
+            out[idx[i]] += if obtuse_here {
+                0.5 * area
+            } else if obtuse_q || obtuse_r {
+                0.25 * area
+            } else {
+                0.125
+                    * ((r - p).norm_squared() * cot(p - q, r - q)
+                        + (q - p).norm_squared() * cot(p - r, q - r))
+            };
+        }
+    }
+}
+
+/// Cotangent Laplace–Beltrami of nodal values `f` with nodal areas `area` (eqs. 2.19–2.20, in
+/// the sign convention of the module docs): `Δf(p) = (1/A_p) Σ_j ω_j (f_j − f_p)`.
+pub fn cotan_laplacian(
+    mesh: &Mesh,
+    positions: &[Vector3<Real>],
+    f: &[Real],
+    area: &[Real],
+    out: &mut [Real],
+) {
+    for v in 0..mesh.n_vertices() {
+        let ring = mesh.ring(v);
+        let m = ring.len();
+        let p = positions[v];
+        let mut s = 0.0;
+        for j in 0..m {
+            let xj = positions[ring[j] as usize];
+            let xa = positions[ring[(j + m - 1) % m] as usize];
+            let xb = positions[ring[(j + 1) % m] as usize];
+            let w = 0.5 * (cot(p - xa, xj - xa) + cot(p - xb, xj - xb));
+            s += w * (f[ring[j] as usize] - f[v]);
+        }
+        out[v] = s / area[v];
+    }
+}
+
+/// (κ, κ_g, n̂) at vertex `v` from the quadratic fit over its one ring.
+fn fit_curvature(
+    mesh: &Mesh,
+    positions: &[Vector3<Real>],
+    v: usize,
+) -> (Real, Real, Vector3<Real>) {
+    let ring = mesh.ring(v);
+    let m = ring.len();
+    let p = positions[v];
+    let mut n = Vector3::zeros();
+    for j in 0..m {
+        let a = positions[ring[j] as usize] - p;
+        let b = positions[ring[(j + 1) % m] as usize] - p;
+        n += a.cross(&b);
+    }
+    let mut n = n.normalize();
+    let mut result = (Real::NAN, Real::NAN, n);
+    // Two passes: the second fit in the frame of the first fit's normal has (nearly) no slope,
+    // which makes κ insensitive to the initial area-weighted normal.
+    for _ in 0..2 {
+        let helper = if n.x.abs() < 0.9 {
+            Vector3::x()
+        } else {
+            Vector3::y()
+        };
+        let t1 = n.cross(&helper).normalize();
+        let t2 = n.cross(&t1);
+        let mut ata = Matrix5::<Real>::zeros();
+        let mut atb = Vector5::<Real>::zeros();
+        let mut ata3 = nalgebra::Matrix3::<Real>::zeros();
+        let mut atb3 = Vector3::<Real>::zeros();
+        for &q in ring {
+            let d = positions[q as usize] - p;
+            let (u, w_, h) = (d.dot(&t1), d.dot(&t2), d.dot(&n));
+            let row = Vector5::new(u * u, u * w_, w_ * w_, u, w_);
+            ata += row * row.transpose();
+            atb += row * h;
+            let row3 = Vector3::new(u * u, u * w_, w_ * w_);
+            ata3 += row3 * row3.transpose();
+            atb3 += row3 * h;
+        }
+        // Five unknowns need five neighbours; a valence-3 or 4 node falls back to the
+        // slope-free fit.
+        let c = if m >= 5 {
+            match ata.cholesky() {
+                Some(ch) => ch.solve(&atb),
+                None => return result,
+            }
+        } else {
+            match ata3.cholesky() {
+                Some(ch) => {
+                    let s = ch.solve(&atb3);
+                    Vector5::new(s[0], s[1], s[2], 0.0, 0.0)
+                }
+                None => return result,
+            }
+        };
+        let (a, b, cc, d, e) = (c[0], c[1], c[2], c[3], c[4]);
+        let g = 1.0 + d * d + e * e;
+        // The outward normal points along +w; a sphere curves towards −w, so κ = −H_fit.
+        let h_fit = ((1.0 + e * e) * 2.0 * a - 2.0 * d * e * b + (1.0 + d * d) * 2.0 * cc)
+            / (2.0 * g.powf(1.5));
+        let k_g = (4.0 * a * cc - b * b) / (g * g);
+        let n_fit = (n - d * t1 - e * t2).normalize();
+        result = (-h_fit, k_g, n_fit);
+        n = n_fit;
+    }
+    result
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn mixed_areas_tile_the_surface() {
+        let m = Mesh::icosphere(3, 1.5).unwrap();
+        let mut a = vec![0.0; m.n_vertices()];
+        mixed_areas(&m, &m.vertices, &mut a);
+        let total: Real = a.iter().sum();
+        let exact = crate::membrane::geometry::area(&m.vertices, &m.triangles);
+        assert!((total - exact).abs() < 1e-12 * exact);
+    }
+
+    #[test]
+    fn sphere_curvature_sign() {
+        let m = Mesh::icosphere(3, 2.0).unwrap();
+        let mut h = Helfrich::new(&m, Bending { e_b: 1.0, c0: 0.0 }).unwrap();
+        h.update_geometry(&m, &m.vertices).unwrap();
+        for v in 0..m.n_vertices() {
+            assert!((h.kappa()[v] - 0.5).abs() < 0.02);
+            assert!(h.normals()[v].dot(&m.vertices[v]) > 0.0);
+        }
+    }
+}
