@@ -1,1 +1,294 @@
-//! Viscosity field from the smoothed Heaviside of the signed distance (paper eqs. 2.9–2.10).
+//! Viscosity field from the smoothed Heaviside of the signed distance to the membrane
+//! (paper §2.3, eqs. 2.9–2.10; Zhang et al.). Only built when the viscosity ratio V ≠ 1.
+//!
+//! The signed distance d (positive outside) is computed only in a band |d| < 2h + 1 around
+//! the membrane: each triangle visits the lattice nodes of its bounding box widened by the
+//! band and keeps the closest-point distance, signed by the angle-weighted pseudo-normal of
+//! the closest feature (face, edge or vertex; Bærentzen & Aanæs 2005), which is exact for a
+//! closed, consistently oriented mesh. Every other node is classified inside or outside by
+//! walking each x row from a band node: a row can only cross the membrane through band nodes,
+//! because the band is wider than one lattice spacing. Lattice units, h = 1.
+
+use crate::ibm::Grid;
+use crate::membrane::mesh::{Mesh, NO_NEIGHBOUR};
+use crate::Real;
+use nalgebra::Vector3;
+use std::f64::consts::PI;
+
+/// Half width of the Heaviside (2h, eq. 2.9).
+pub const HEAVISIDE_HALF_WIDTH: Real = 2.0;
+
+/// Width of the band of exact distances; beyond 2h H is 0 or 1, the margin keeps the
+/// row walk safe.
+pub const BAND: Real = HEAVISIDE_HALF_WIDTH + 1.0;
+
+/// Smoothed Heaviside of eq. 2.9, h = 1: its derivative is the 1D cosine kernel.
+pub fn heaviside(d: Real) -> Real {
+    // Closed ends so that H(±2h) is exactly 0 and 1 (the formula leaves round-off there).
+    if d <= -HEAVISIDE_HALF_WIDTH {
+        0.0
+    } else if d >= HEAVISIDE_HALF_WIDTH {
+        1.0
+    } else {
+        0.5 * (1.0 + 0.5 * d + (0.5 * PI * d).sin() / PI)
+    }
+}
+
+/// Eq. 2.10: μ = μ_c + (μ_a − μ_c) H(d).
+pub fn viscosity(mu_c: Real, mu_a: Real, d: Real) -> Real {
+    mu_c + (mu_a - mu_c) * heaviside(d)
+}
+
+/// Scratch and connectivity for the signed distance and viscosity of one closed mesh on one
+/// grid.
+#[derive(Clone, Debug)]
+pub struct ViscosityField {
+    grid: Grid,
+    triangles: Vec<[u32; 3]>,
+    tri_neighbours: Vec<[u32; 3]>,
+    face_normal: Vec<Vector3<Real>>,
+    vertex_normal: Vec<Vector3<Real>>,
+    distance: Vec<Real>,
+}
+
+impl ViscosityField {
+    /// `mesh` gives the connectivity (it must be closed); positions come with each update.
+    pub fn new(grid: Grid, mesh: &Mesh) -> ViscosityField {
+        assert!(mesh.is_closed(), "the signed distance needs a closed mesh");
+        ViscosityField {
+            grid,
+            triangles: mesh.triangles.clone(),
+            tri_neighbours: (0..mesh.n_triangles())
+                .map(|t| mesh.triangle_neighbours(t))
+                .collect(),
+            face_normal: vec![Vector3::zeros(); mesh.n_triangles()],
+            vertex_normal: vec![Vector3::zeros(); mesh.n_vertices()],
+            distance: vec![Real::INFINITY; grid.len()],
+        }
+    }
+
+    pub fn grid(&self) -> &Grid {
+        &self.grid
+    }
+
+    /// The signed distance of the last update: exact (to the mesh) for |d| < [`BAND`], ±∞
+    /// beyond (+ outside).
+    pub fn distance(&self) -> &[Real] {
+        &self.distance
+    }
+
+    /// Recomputes the signed distance for the membrane at `positions`.
+    pub fn update_distance(&mut self, positions: &[Vector3<Real>]) {
+        self.pseudo_normals(positions);
+        self.distance.fill(Real::INFINITY);
+        let g = self.grid;
+        for (t, tri) in self.triangles.iter().enumerate() {
+            let x = [
+                positions[tri[0] as usize],
+                positions[tri[1] as usize],
+                positions[tri[2] as usize],
+            ];
+            let lo = x[0].inf(&x[1]).inf(&x[2]).add_scalar(-BAND);
+            let hi = x[0].sup(&x[1]).sup(&x[2]).add_scalar(BAND);
+            let (i0, i1) = (lo.x.ceil() as i64, hi.x.floor() as i64);
+            let (j0, j1) = (lo.y.ceil() as i64, hi.y.floor() as i64);
+            let (k0, k1) = (lo.z.ceil() as i64, hi.z.floor() as i64);
+            for k in k0..=k1 {
+                let Some(kw) = g.wrap(2, k) else { continue };
+                for j in j0..=j1 {
+                    let Some(jw) = g.wrap(1, j) else { continue };
+                    for i in i0..=i1 {
+                        let Some(iw) = g.wrap(0, i) else { continue };
+                        let p = Vector3::new(i as Real, j as Real, k as Real);
+                        let (cp, feature) = closest_point(&p, &x);
+                        let dist = (p - cp).norm();
+                        let n = g.index(iw, jw, kw);
+                        if dist < self.distance[n].abs() {
+                            let pn = match feature {
+                                Feature::Face => self.face_normal[t],
+                                Feature::Vertex(c) => self.vertex_normal[tri[c] as usize],
+                                Feature::Edge(c) => {
+                                    let nb = self.tri_neighbours[t][c];
+                                    let other = if nb == NO_NEIGHBOUR {
+                                        Vector3::zeros()
+                                    } else {
+                                        self.face_normal[nb as usize]
+                                    };
+                                    self.face_normal[t] + other
+                                }
+                            };
+                            self.distance[n] = if (p - cp).dot(&pn) >= 0.0 {
+                                dist
+                            } else {
+                                -dist
+                            };
+                        }
+                    }
+                }
+            }
+        }
+        // Beyond the band the closest triangle may not have visited the node, so its sign
+        // could be wrong: only band values seed the row walk.
+        for d in self.distance.iter_mut() {
+            if d.abs() >= BAND {
+                *d = Real::INFINITY;
+            }
+        }
+        for k in 0..g.nz {
+            for j in 0..g.ny {
+                let row = g.index(0, j, k);
+                let r = &mut self.distance[row..row + g.nx];
+                let Some(first) = r.iter().position(|d| d.is_finite()) else {
+                    continue;
+                };
+                let mut state = r[first].signum();
+                for m in 0..g.nx {
+                    let i = first + m;
+                    if i >= g.nx && !g.periodic[0] {
+                        break;
+                    }
+                    let i = i % g.nx;
+                    if r[i].is_finite() {
+                        state = r[i].signum();
+                    } else {
+                        r[i] = state * Real::INFINITY;
+                    }
+                }
+                let s0 = r[first].signum();
+                for d in r[..first].iter_mut() {
+                    if !d.is_finite() && !g.periodic[0] {
+                        *d = s0 * Real::INFINITY;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Eq. 2.10 at every node into `out` (length of the grid): μ_c inside, μ_a outside.
+    pub fn update(
+        &mut self,
+        positions: &[Vector3<Real>],
+        mu_c: Real,
+        mu_a: Real,
+        out: &mut [Real],
+    ) {
+        assert_eq!(out.len(), self.grid.len());
+        self.update_distance(positions);
+        for (o, d) in out.iter_mut().zip(&self.distance) {
+            *o = viscosity(mu_c, mu_a, *d);
+        }
+    }
+
+    fn pseudo_normals(&mut self, positions: &[Vector3<Real>]) {
+        self.vertex_normal.fill(Vector3::zeros());
+        for (t, tri) in self.triangles.iter().enumerate() {
+            let x = [
+                positions[tri[0] as usize],
+                positions[tri[1] as usize],
+                positions[tri[2] as usize],
+            ];
+            let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
+            self.face_normal[t] = n;
+            for c in 0..3 {
+                let a = x[(c + 1) % 3] - x[c];
+                let b = x[(c + 2) % 3] - x[c];
+                let angle = a.angle(&b);
+                self.vertex_normal[tri[c] as usize] += angle * n;
+            }
+        }
+    }
+}
+
+#[derive(Clone, Copy, Debug, PartialEq)]
+enum Feature {
+    Face,
+    /// Corner c of the triangle.
+    Vertex(usize),
+    /// Edge from corner c to corner c + 1.
+    Edge(usize),
+}
+
+/// Closest point of triangle `x` to `p` and the feature it lies on (Ericson, Real-Time
+/// Collision Detection, §5.1.5).
+fn closest_point(p: &Vector3<Real>, x: &[Vector3<Real>; 3]) -> (Vector3<Real>, Feature) {
+    let (a, b, c) = (x[0], x[1], x[2]);
+    let ab = b - a;
+    let ac = c - a;
+    let ap = p - a;
+    let d1 = ab.dot(&ap);
+    let d2 = ac.dot(&ap);
+    if d1 <= 0.0 && d2 <= 0.0 {
+        return (a, Feature::Vertex(0));
+    }
+    let bp = p - b;
+    let d3 = ab.dot(&bp);
+    let d4 = ac.dot(&bp);
+    if d3 >= 0.0 && d4 <= d3 {
+        return (b, Feature::Vertex(1));
+    }
+    let vc = d1 * d4 - d3 * d2;
+    if vc <= 0.0 && d1 >= 0.0 && d3 <= 0.0 {
+        let v = d1 / (d1 - d3);
+        return (a + v * ab, Feature::Edge(0));
+    }
+    let cp = p - c;
+    let d5 = ab.dot(&cp);
+    let d6 = ac.dot(&cp);
+    if d6 >= 0.0 && d5 <= d6 {
+        return (c, Feature::Vertex(2));
+    }
+    let vb = d5 * d2 - d1 * d6;
+    if vb <= 0.0 && d2 >= 0.0 && d6 <= 0.0 {
+        let w = d2 / (d2 - d6);
+        return (a + w * ac, Feature::Edge(2));
+    }
+    let va = d3 * d6 - d5 * d4;
+    if va <= 0.0 && (d4 - d3) >= 0.0 && (d5 - d6) >= 0.0 {
+        let w = (d4 - d3) / ((d4 - d3) + (d5 - d6));
+        return (b + w * (c - b), Feature::Edge(1));
+    }
+    let denom = 1.0 / (va + vb + vc);
+    let v = vb * denom;
+    let w = vc * denom;
+    (a + ab * v + ac * w, Feature::Face)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn heaviside_end_points() {
+        assert_eq!(heaviside(-2.0), 0.0);
+        assert!((heaviside(0.0) - 0.5).abs() < 1e-15);
+        assert!((heaviside(2.0) - 1.0).abs() < 1e-15);
+        assert_eq!(viscosity(5.0, 1.0, -10.0), 5.0);
+    }
+
+    #[test]
+    fn closest_point_features() {
+        let x = [
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+        ];
+        let (cp, f) = closest_point(&Vector3::new(0.2, 0.2, 1.0), &x);
+        assert!((cp - Vector3::new(0.2, 0.2, 0.0)).norm() < 1e-15 && f == Feature::Face);
+        assert_eq!(
+            closest_point(&Vector3::new(-1.0, -1.0, 0.0), &x).1,
+            Feature::Vertex(0)
+        );
+        assert_eq!(
+            closest_point(&Vector3::new(0.5, -1.0, 0.0), &x).1,
+            Feature::Edge(0)
+        );
+        assert_eq!(
+            closest_point(&Vector3::new(1.0, 1.0, 0.0), &x).1,
+            Feature::Edge(1)
+        );
+        assert_eq!(
+            closest_point(&Vector3::new(-1.0, 0.5, 0.0), &x).1,
+            Feature::Edge(2)
+        );
+    }
+}

@@ -1,0 +1,52 @@
+//! Discrete delta kernels as small types (paper eqs. 2.4–2.5). Positions are in lattice units
+//! (h = 1); `phi(r)` is the 1D kernel h·δ_h(rh), and the 3D weight is φ(r_x)φ(r_y)φ(r_z).
+
+use crate::Real;
+use std::f64::consts::PI;
+
+/// A 1D discrete delta kernel with compact support |r| ≤ `SUPPORT`/2.
+pub trait DeltaKernel {
+    /// Number of lattice nodes per axis the kernel touches (its width in h).
+    const SUPPORT: usize;
+    /// The 1D kernel at distance `r` (in h).
+    fn phi(r: Real) -> Real;
+}
+
+/// The 4-point cosine kernel of eq. 2.5: φ(r) = (1 + cos(πr/2))/4 for |r| ≤ 2. Its weights sum
+/// to one and split ½ / ½ between even and odd nodes, but its first moment does not vanish
+/// (up to ≈ 0.021h; see the `ibm_identities` verification case).
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Cosine4;
+
+impl DeltaKernel for Cosine4 {
+    const SUPPORT: usize = 4;
+    #[inline]
+    fn phi(r: Real) -> Real {
+        let a = r.abs();
+        if a < 2.0 {
+            0.25 * (1.0 + (0.5 * PI * r).cos())
+        } else {
+            0.0
+        }
+    }
+}
+
+/// Peskin's standard 4-point kernel (Peskin 2002, eq. 6.27): zero first moment, sum of squares
+/// 3/8, for comparison with the cosine kernel.
+#[derive(Clone, Copy, Debug, Default)]
+pub struct Peskin4;
+
+impl DeltaKernel for Peskin4 {
+    const SUPPORT: usize = 4;
+    #[inline]
+    fn phi(r: Real) -> Real {
+        let a = r.abs();
+        if a < 1.0 {
+            (3.0 - 2.0 * a + (1.0 + 4.0 * a - 4.0 * a * a).sqrt()) / 8.0
+        } else if a < 2.0 {
+            (5.0 - 2.0 * a - (-7.0 + 12.0 * a - 4.0 * a * a).max(0.0).sqrt()) / 8.0
+        } else {
+            0.0
+        }
+    }
+}
