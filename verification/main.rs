@@ -4,3 +4,4 @@
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
 mod common;
+mod membrane_geometry;
