@@ -5,3 +5,4 @@
 
 mod common;
 mod membrane_geometry;
+mod membrane_invariants;
