@@ -119,14 +119,14 @@ fn invariants_quick() {
     .with(Series::points("components", pts))
     .write_svg(&out_dir("membrane_invariants").join("energy_gradient.svg"))
     .unwrap();
+    // Round-off quantities are asserted above, not snapshotted; the snapshot pins the
+    // physics of the seeded deformation.
+    let energy = mem.elastic_energy(&x).unwrap();
     insta::assert_json_snapshot!(
         "invariants",
         serde_json::json!({
-            "max_reference_force": sig(worst_ref, 1),
-            "rigid_motion_rel": sig(worst_rigid, 1),
-            "total_force_rel": sig(worst_sum, 1),
-            "total_torque_rel": sig(worst_torque, 1),
-            "fd_gradient_rel": sig(fd_err, 1),
+            "seeded_deformation_energy": sig(energy, 8),
+            "seeded_deformation_max_force": sig(max_norm(&out), 8),
         })
     );
 }
