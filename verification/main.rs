@@ -6,3 +6,4 @@
 mod common;
 mod membrane_geometry;
 mod membrane_invariants;
+mod membrane_stretch;
