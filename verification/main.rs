@@ -7,3 +7,4 @@ mod common;
 mod membrane_geometry;
 mod membrane_invariants;
 mod membrane_stretch;
+mod sls;
