@@ -4,6 +4,7 @@
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
 mod common;
+mod helfrich;
 mod membrane_geometry;
 mod membrane_invariants;
 mod membrane_stretch;

@@ -15,13 +15,14 @@
 //! zero energy, c₀ = 2/a; a perturbation r = a(1 + εY_l) is pushed back by
 //! −E_B ε(l−1)l(l+1)(l+2)Y_l/a³ (the verification cases check both).
 //!
-//! κ and κ_g come from a least-squares quadratic fit `w = Au² + Buv + Cv² + Du + Ev` over the
-//! one ring in a tangent frame (refitted once in the frame of the fitted normal); the nodal
+//! κ and κ_g come from a least-squares fit of the height over the tangent plane (refitted
+//! once in the frame of the fitted normal): the paper's quadratic `w = Au² + Buv + Cv² + Du +
+//! Ev` over the one ring, or a quartic over the two ring ([`CurvatureFit`]); the nodal
 //! force is f_b times the mixed Voronoi area of Meyer et al. (eq. 2.21 for non-obtuse
 //! triangles).
 
 use crate::Real;
-use nalgebra::{Matrix5, Vector3, Vector5};
+use nalgebra::{SMatrix, SVector, Vector3};
 
 use super::mesh::Mesh;
 use super::MembraneError;
@@ -32,6 +33,30 @@ use super::MembraneError;
 pub struct Bending {
     pub e_b: Real,
     pub c0: Real,
+    pub fit: CurvatureFit,
+}
+
+impl Bending {
+    /// The paper's method: quadratic fit over the one ring.
+    pub fn new(e_b: Real, c0: Real) -> Bending {
+        Bending {
+            e_b,
+            c0,
+            fit: CurvatureFit::OneRingQuadratic,
+        }
+    }
+}
+
+/// How κ and κ_g are estimated at a node.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
+pub enum CurvatureFit {
+    /// `w = Au² + Buv + Cv² + Du + Ev` over the one ring (the paper's choice, after [11]).
+    /// Its O(h²) curvature error is not smooth across the mesh, so Δκ, a second difference of
+    /// it, does not converge pointwise (see the `helfrich` verification case).
+    OneRingQuadratic,
+    /// All monomials up to degree four over the two ring: curvature error O(h³) or better,
+    /// so the force converges. About three times the cost.
+    TwoRingQuartic,
 }
 
 /// Helfrich force kernel with its per-node scratch (curvatures, normals, areas).
@@ -43,6 +68,9 @@ pub struct Helfrich {
     normal: Vec<Vector3<Real>>,
     area: Vec<Real>,
     lap: Vec<Real>,
+    /// Two rings in compressed rows (only for [`CurvatureFit::TwoRingQuartic`]).
+    two_ring_offsets: Vec<u32>,
+    two_ring: Vec<u32>,
 }
 
 impl Helfrich {
@@ -68,7 +96,27 @@ impl Helfrich {
             }
         }
         let n = mesh.n_vertices();
+        let mut two_ring_offsets = vec![0u32];
+        let mut two_ring = Vec::new();
+        if params.fit == CurvatureFit::TwoRingQuartic {
+            for v in 0..n {
+                let start = two_ring.len();
+                for &r in mesh.ring(v) {
+                    for &q in std::iter::once(&r).chain(mesh.ring(r as usize)) {
+                        if q as usize != v && !two_ring[start..].contains(&q) {
+                            two_ring.push(q);
+                        }
+                    }
+                }
+                if two_ring.len() - start < 15 {
+                    return Err(MembraneError::SmallRing { vertex: v });
+                }
+                two_ring_offsets.push(two_ring.len() as u32);
+            }
+        }
         Ok(Helfrich {
+            two_ring_offsets,
+            two_ring,
             params,
             kappa: vec![0.0; n],
             kappa_g: vec![0.0; n],
@@ -86,7 +134,19 @@ impl Helfrich {
     ) -> Result<(), MembraneError> {
         mixed_areas(mesh, positions, &mut self.area);
         for v in 0..mesh.n_vertices() {
-            let (k, kg, n) = fit_curvature(mesh, positions, v);
+            let ring = mesh.ring(v);
+            let (k, kg, n) = match self.params.fit {
+                // Five unknowns need five neighbours.
+                CurvatureFit::OneRingQuadratic if ring.len() >= 5 => {
+                    fit_curvature::<5>(positions, v, ring, ring)
+                }
+                CurvatureFit::OneRingQuadratic => fit_curvature::<3>(positions, v, ring, ring),
+                CurvatureFit::TwoRingQuartic => {
+                    let nb = &self.two_ring
+                        [self.two_ring_offsets[v] as usize..self.two_ring_offsets[v + 1] as usize];
+                    fit_curvature::<14>(positions, v, ring, nb)
+                }
+            };
             if !(k.is_finite() && kg.is_finite() && self.area[v] > 0.0) {
                 return Err(MembraneError::BadCurvature { vertex: v });
             }
@@ -125,7 +185,7 @@ impl Helfrich {
     ) -> Result<(), MembraneError> {
         self.update_geometry(mesh, positions)?;
         cotan_laplacian(mesh, positions, &self.kappa, &self.area, &mut self.lap);
-        let Bending { e_b: E_B, c0 } = self.params;
+        let Bending { e_b: E_B, c0, .. } = self.params;
         for v in 0..mesh.n_vertices() {
             let (kappa, kappa_g) = (self.kappa[v], self.kappa_g[v]);
             let density = E_B
@@ -143,7 +203,7 @@ impl Helfrich {
         positions: &[Vector3<Real>],
     ) -> Result<Real, MembraneError> {
         self.update_geometry(mesh, positions)?;
-        let Bending { e_b, c0 } = self.params;
+        let Bending { e_b, c0, .. } = self.params;
         Ok(0.5
             * e_b
             * self
@@ -211,13 +271,14 @@ pub fn cotan_laplacian(
     }
 }
 
-/// (κ, κ_g, n̂) at vertex `v` from the quadratic fit over its one ring.
-fn fit_curvature(
-    mesh: &Mesh,
+/// (κ, κ_g, n̂) at vertex `v` from a least-squares fit over `nbrs` of the height above the
+/// tangent plane by the monomials of [`basis`] (N = 5: quadratic; N = 14: up to quartic).
+fn fit_curvature<const N: usize>(
     positions: &[Vector3<Real>],
     v: usize,
+    ring: &[u32],
+    nbrs: &[u32],
 ) -> (Real, Real, Vector3<Real>) {
-    let ring = mesh.ring(v);
     let m = ring.len();
     let p = positions[v];
     let mut n = Vector3::zeros();
@@ -227,6 +288,13 @@ fn fit_curvature(
         n += a.cross(&b);
     }
     let mut n = n.normalize();
+    // Coordinates scaled by the mean neighbour distance keep the normal equations well
+    // conditioned for every mesh size.
+    let s = nbrs
+        .iter()
+        .map(|&q| (positions[q as usize] - p).norm())
+        .sum::<Real>()
+        / nbrs.len() as Real;
     let mut result = (Real::NAN, Real::NAN, n);
     // Two passes: the second fit in the frame of the first fit's normal has (nearly) no slope,
     // which makes κ insensitive to the initial area-weighted normal.
@@ -238,37 +306,21 @@ fn fit_curvature(
         };
         let t1 = n.cross(&helper).normalize();
         let t2 = n.cross(&t1);
-        let mut ata = Matrix5::<Real>::zeros();
-        let mut atb = Vector5::<Real>::zeros();
-        let mut ata3 = nalgebra::Matrix3::<Real>::zeros();
-        let mut atb3 = Vector3::<Real>::zeros();
-        for &q in ring {
-            let d = positions[q as usize] - p;
-            let (u, w_, h) = (d.dot(&t1), d.dot(&t2), d.dot(&n));
-            let row = Vector5::new(u * u, u * w_, w_ * w_, u, w_);
+        let mut ata = SMatrix::<Real, N, N>::zeros();
+        let mut atb = SVector::<Real, N>::zeros();
+        for &q in nbrs {
+            let d = (positions[q as usize] - p) / s;
+            let row = basis::<N>(d.dot(&t1), d.dot(&t2));
             ata += row * row.transpose();
-            atb += row * h;
-            let row3 = Vector3::new(u * u, u * w_, w_ * w_);
-            ata3 += row3 * row3.transpose();
-            atb3 += row3 * h;
+            atb += row * d.dot(&n);
         }
-        // Five unknowns need five neighbours; a valence-3 or 4 node falls back to the
-        // slope-free fit.
-        let c = if m >= 5 {
-            match ata.cholesky() {
-                Some(ch) => ch.solve(&atb),
-                None => return result,
-            }
-        } else {
-            match ata3.cholesky() {
-                Some(ch) => {
-                    let s = ch.solve(&atb3);
-                    Vector5::new(s[0], s[1], s[2], 0.0, 0.0)
-                }
-                None => return result,
-            }
+        let Some(ch) = ata.cholesky() else {
+            return result;
         };
-        let (a, b, cc, d, e) = (c[0], c[1], c[2], c[3], c[4]);
+        let c = ch.solve(&atb);
+        // N = 3 (valence 3 or 4) is the slope-free fit.
+        let (d, e) = if N >= 5 { (c[3], c[4]) } else { (0.0, 0.0) };
+        let (a, b, cc) = (c[0] / s, c[1] / s, c[2] / s);
         let g = 1.0 + d * d + e * e;
         // The outward normal points along +w; a sphere curves towards −w, so κ = −H_fit.
         let h_fit = ((1.0 + e * e) * 2.0 * a - 2.0 * d * e * b + (1.0 + d * d) * 2.0 * cc)
@@ -279,6 +331,28 @@ fn fit_curvature(
         n = n_fit;
     }
     result
+}
+
+/// Monomials u², uv, v², u, v, then (N = 14) the cubic and quartic ones.
+#[inline]
+fn basis<const N: usize>(u: Real, v: Real) -> SVector<Real, N> {
+    let all = [
+        u * u,
+        u * v,
+        v * v,
+        u,
+        v,
+        u * u * u,
+        u * u * v,
+        u * v * v,
+        v * v * v,
+        u * u * u * u,
+        u * u * u * v,
+        u * u * v * v,
+        u * v * v * v,
+        v * v * v * v,
+    ];
+    SVector::<Real, N>::from_fn(|i, _| all[i])
 }
 
 #[cfg(test)]
@@ -298,7 +372,7 @@ mod tests {
     #[test]
     fn sphere_curvature_sign() {
         let m = Mesh::icosphere(3, 2.0).unwrap();
-        let mut h = Helfrich::new(&m, Bending { e_b: 1.0, c0: 0.0 }).unwrap();
+        let mut h = Helfrich::new(&m, Bending::new(1.0, 0.0)).unwrap();
         h.update_geometry(&m, &m.vertices).unwrap();
         for v in 0..m.n_vertices() {
             assert!((h.kappa()[v] - 0.5).abs() < 0.02);
