@@ -5,6 +5,7 @@
 
 mod common;
 mod helfrich;
+mod ibm_identities;
 mod membrane_geometry;
 mod membrane_invariants;
 mod membrane_stretch;
