@@ -18,9 +18,9 @@ use std::f64::consts::PI;
 /// Half width of the Heaviside (2h, eq. 2.9).
 pub const HEAVISIDE_HALF_WIDTH: Real = 2.0;
 
-/// Width of the band of exact distances; beyond 2h H is 0 or 1, the margin keeps the
-/// row walk safe.
-pub const BAND: Real = HEAVISIDE_HALF_WIDTH + 1.0;
+/// Width of the band of exact distances. Beyond 2h H is 0 or 1; the row walk only needs the
+/// nodes next to a crossing (|d| ≤ h) in the band, so a margin of h/2 is enough.
+pub const BAND: Real = HEAVISIDE_HALF_WIDTH + 0.5;
 
 /// Smoothed Heaviside of eq. 2.9, h = 1: its derivative is the 1D cosine kernel.
 pub fn heaviside(d: Real) -> Real {
@@ -49,6 +49,8 @@ pub struct ViscosityField {
     face_normal: Vec<Vector3<Real>>,
     vertex_normal: Vec<Vector3<Real>>,
     distance: Vec<Real>,
+    /// Nodes given a distance by the last update, so the next one resets only those.
+    touched: Vec<u32>,
 }
 
 impl ViscosityField {
@@ -64,6 +66,7 @@ impl ViscosityField {
             face_normal: vec![Vector3::zeros(); mesh.n_triangles()],
             vertex_normal: vec![Vector3::zeros(); mesh.n_vertices()],
             distance: vec![Real::INFINITY; grid.len()],
+            touched: Vec::with_capacity(1 << 16),
         }
     }
 
@@ -71,8 +74,9 @@ impl ViscosityField {
         &self.grid
     }
 
-    /// The signed distance of the last update: exact (to the mesh) for |d| < [`BAND`], ±∞
-    /// beyond (+ outside).
+    /// The signed distance of the last update: exact (to the mesh) for |d| < [`BAND`], +∞
+    /// (not computed) beyond; inside and outside beyond the band are resolved by
+    /// [`ViscosityField::update`].
     pub fn distance(&self) -> &[Real] {
         &self.distance
     }
@@ -80,7 +84,10 @@ impl ViscosityField {
     /// Recomputes the signed distance for the membrane at `positions`.
     pub fn update_distance(&mut self, positions: &[Vector3<Real>]) {
         self.pseudo_normals(positions);
-        self.distance.fill(Real::INFINITY);
+        for &n in &self.touched {
+            self.distance[n as usize] = Real::INFINITY;
+        }
+        self.touched.clear();
         let g = self.grid;
         for (t, tri) in self.triangles.iter().enumerate() {
             let x = [
@@ -88,22 +95,61 @@ impl ViscosityField {
                 positions[tri[1] as usize],
                 positions[tri[2] as usize],
             ];
-            let lo = x[0].inf(&x[1]).inf(&x[2]).add_scalar(-BAND);
-            let hi = x[0].sup(&x[1]).sup(&x[2]).add_scalar(BAND);
-            let (i0, i1) = (lo.x.ceil() as i64, hi.x.floor() as i64);
-            let (j0, j1) = (lo.y.ceil() as i64, hi.y.floor() as i64);
-            let (k0, k1) = (lo.z.ceil() as i64, hi.z.floor() as i64);
-            for k in k0..=k1 {
+            let centroid = (x[0] + x[1] + x[2]) / 3.0;
+            let radius = (x[0] - centroid)
+                .norm()
+                .max((x[1] - centroid).norm())
+                .max((x[2] - centroid).norm());
+            // Every node within BAND of the triangle lies in the ball of radius
+            // `radius + BAND` about its centroid: visit that ball row by row.
+            let big = radius + BAND;
+            let c = centroid;
+            for k in (c.z - big).ceil() as i64..=(c.z + big).floor() as i64 {
                 let Some(kw) = g.wrap(2, k) else { continue };
-                for j in j0..=j1 {
+                let rk2 = big * big - (k as Real - c.z).powi(2);
+                if rk2 < 0.0 {
+                    continue;
+                }
+                let rk = rk2.sqrt();
+                for j in (c.y - rk).ceil() as i64..=(c.y + rk).floor() as i64 {
                     let Some(jw) = g.wrap(1, j) else { continue };
+                    let ri2 = rk2 - (j as Real - c.y).powi(2);
+                    if ri2 < 0.0 {
+                        continue;
+                    }
+                    let ri = ri2.sqrt();
+                    let (mut i0, mut i1) = ((c.x - ri).ceil() as i64, (c.x + ri).floor() as i64);
+                    if !g.periodic[0] {
+                        i0 = i0.max(0);
+                        i1 = i1.min(g.nx as i64 - 1);
+                    }
+                    if i0 > i1 {
+                        continue;
+                    }
+                    // The row wraps by comparison, not division.
+                    let mut iw = g.wrap(0, i0).unwrap_or(0);
                     for i in i0..=i1 {
-                        let Some(iw) = g.wrap(0, i) else { continue };
+                        if i > i0 {
+                            iw += 1;
+                            if iw == g.nx {
+                                iw = 0;
+                            }
+                        }
                         let p = Vector3::new(i as Real, j as Real, k as Real);
+                        let n = g.index(iw, jw, kw);
+                        // Each node sits in the boxes of dozens of triangles: a bounding-sphere
+                        // test against the best distance so far skips most closest-point
+                        // evaluations.
+                        let reach = radius + self.distance[n].abs().min(BAND);
+                        if (p - centroid).norm_squared() >= reach * reach {
+                            continue;
+                        }
                         let (cp, feature) = closest_point(&p, &x);
                         let dist = (p - cp).norm();
-                        let n = g.index(iw, jw, kw);
                         if dist < self.distance[n].abs() {
+                            if self.distance[n].is_infinite() {
+                                self.touched.push(n as u32);
+                            }
                             let pn = match feature {
                                 Feature::Face => self.face_normal[t],
                                 Feature::Vertex(c) => self.vertex_normal[tri[c] as usize],
@@ -128,43 +174,18 @@ impl ViscosityField {
             }
         }
         // Beyond the band the closest triangle may not have visited the node, so its sign
-        // could be wrong: only band values seed the row walk.
-        for d in self.distance.iter_mut() {
+        // could be wrong: only band values seed the row walk of `update`.
+        for &n in &self.touched {
+            let d = &mut self.distance[n as usize];
             if d.abs() >= BAND {
                 *d = Real::INFINITY;
             }
         }
-        for k in 0..g.nz {
-            for j in 0..g.ny {
-                let row = g.index(0, j, k);
-                let r = &mut self.distance[row..row + g.nx];
-                let Some(first) = r.iter().position(|d| d.is_finite()) else {
-                    continue;
-                };
-                let mut state = r[first].signum();
-                for m in 0..g.nx {
-                    let i = first + m;
-                    if i >= g.nx && !g.periodic[0] {
-                        break;
-                    }
-                    let i = i % g.nx;
-                    if r[i].is_finite() {
-                        state = r[i].signum();
-                    } else {
-                        r[i] = state * Real::INFINITY;
-                    }
-                }
-                let s0 = r[first].signum();
-                for d in r[..first].iter_mut() {
-                    if !d.is_finite() && !g.periodic[0] {
-                        *d = s0 * Real::INFINITY;
-                    }
-                }
-            }
-        }
     }
 
-    /// Eq. 2.10 at every node into `out` (length of the grid): μ_c inside, μ_a outside.
+    /// Eq. 2.10 at every node into `out` (length of the grid): μ_c inside, μ_a outside, and
+    /// μ(d) in the band. Nodes beyond the band take the side of the last band node met
+    /// walking along x (cyclically if x is periodic); rows without band nodes are outside.
     pub fn update(
         &mut self,
         positions: &[Vector3<Real>],
@@ -174,8 +195,32 @@ impl ViscosityField {
     ) {
         assert_eq!(out.len(), self.grid.len());
         self.update_distance(positions);
-        for (o, d) in out.iter_mut().zip(&self.distance) {
-            *o = viscosity(mu_c, mu_a, *d);
+        let g = self.grid;
+        let side = |inside: bool| if inside { mu_c } else { mu_a };
+        for k in 0..g.nz {
+            for j in 0..g.ny {
+                let row = g.index(0, j, k);
+                let d = &self.distance[row..row + g.nx];
+                let o = &mut out[row..row + g.nx];
+                let Some(first) = d.iter().position(|v| v.is_finite()) else {
+                    o.fill(mu_a);
+                    continue;
+                };
+                let mut inside = d[first] < 0.0;
+                let steps = if g.periodic[0] { g.nx } else { g.nx - first };
+                for m in 0..steps {
+                    let i = (first + m) % g.nx;
+                    if d[i].is_finite() {
+                        inside = d[i] < 0.0;
+                        o[i] = viscosity(mu_c, mu_a, d[i]);
+                    } else {
+                        o[i] = side(inside);
+                    }
+                }
+                if !g.periodic[0] {
+                    o[..first].fill(side(d[first] < 0.0));
+                }
+            }
         }
     }
 

@@ -23,7 +23,7 @@ use crate::common::{out_dir, sig};
 use capsule_lbm::ibm::{for_each_weight, interpolate, spread, Cosine4, DeltaKernel, Grid, Peskin4};
 use capsule_lbm::membrane::Mesh;
 use capsule_lbm::report::plot::{Plot, Series};
-use capsule_lbm::viscosity::{heaviside, viscosity, ViscosityField};
+use capsule_lbm::viscosity::{heaviside, viscosity, ViscosityField, BAND};
 use nalgebra::Vector3;
 
 struct Rng(u64);
@@ -232,7 +232,8 @@ fn viscosity_field_of_a_sphere() {
                     let n = g.index(i, j, k);
                     let r = Vector3::new(i as f64, j as f64, k as f64) - c;
                     let da = Vector3::new(image(r.x, g.nx), r.y, image(r.z, g.nz)).norm() - a;
-                    if da.abs() < 2.5 {
+                    // Exact distances are promised inside the band (minus the sag).
+                    if da.abs() < BAND - 0.1 {
                         worst_d = worst_d.max((d[n] - da).abs());
                         worst_mu =
                             worst_mu.max((mu[n] - viscosity(mu_c, mu_a, da)).abs() / (mu_c - mu_a));

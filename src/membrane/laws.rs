@@ -139,8 +139,17 @@ impl Recurrence {
     }
 
     /// Eq. 2.15 for one scalar history integral.
+    #[inline]
     pub fn step(&self, integral: Real, increment: Real) -> Real {
-        self.decay * integral + self.gain * increment
+        let i = self.decay * integral + self.gain * increment;
+        // A memory that has decayed below any physical scale is flushed to zero before it
+        // turns subnormal: a membrane held still for thousands of τ₁ would otherwise run an
+        // order of magnitude slower on subnormal arithmetic.
+        if i.abs() < 1e-200 {
+            0.0
+        } else {
+            i
+        }
     }
 }
 
