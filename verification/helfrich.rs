@@ -210,13 +210,13 @@ fn helfrich_sphere_quick() {
     // every level (measured 0.321, 0.304, 0.301 at levels 2–4; 0.3002 at level 6), largest
     // at the twelve valence-5 nodes. This assertion fails if that ever changes.
     assert!((0.25..=0.35).contains(&q.residual_c0_0), "{q:?}");
-    // The two-ring quartic fit (levels 2–4). Measured at level 4: κ 4.07e-5, c₀ = 0 residual
-    // 5.27e-3 E_B/a³, c₀ = 1/a 5.33e-3, c₀ = −1/a 1.72e-3, P₂ coefficient 1.55e-3 (−23.963
-    // for −24), energy 1.26e-3; orders κ 3.92, residual 2.17, P₂ 2.49.
+    // The two-ring quartic fit (levels 2–4). Measured at level 4: κ 4.06e-5, c₀ = 0 residual
+    // 4.93e-3 E_B/a³, c₀ = 1/a 5.00e-3, c₀ = −1/a 1.61e-3, P₂ coefficient 1.55e-3 (−23.963
+    // for −24), energy 1.26e-3; orders κ 3.91, residual 2.19, P₂ 2.49.
     let r = rows4.last().unwrap();
     assert!(r.kappa_err < 5.3e-5, "{r:?}");
     assert!(
-        r.residual_c0_0 < 6.9e-3 && r.err_c0_pos < 6.9e-3 && r.err_c0_neg < 2.3e-3,
+        r.residual_c0_0 < 6.4e-3 && r.err_c0_pos < 6.5e-3 && r.err_c0_neg < 2.1e-3,
         "{r:?}"
     );
     assert!(r.p2_rel_err < 2.0e-3 && r.energy_rel_err < 1.6e-3, "{r:?}");
@@ -257,7 +257,7 @@ fn helfrich_sphere_quick() {
 #[ignore]
 fn helfrich_sphere_full() {
     // Measured (levels 3–6): quadratic κ order 1.99, residual flat at 0.300; quartic κ order
-    // 3.91, residual order 1.95 (3.4e-4 E_B/a³ at level 6), P₂ order 2.13.
+    // 3.89, residual order 1.97 (3.1e-4 E_B/a³ at level 6), P₂ order 2.13.
     let (rows, orders) = study(3..=6, CurvatureFit::OneRingQuadratic, "full");
     let (_rows, orders4) = study(3..=6, CurvatureFit::TwoRingQuartic, "full_quartic");
     let o = |v: &serde_json::Value, k: &str| v[k].as_f64().unwrap();

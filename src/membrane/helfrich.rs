@@ -296,9 +296,12 @@ fn fit_curvature<const N: usize>(
         .sum::<Real>()
         / nbrs.len() as Real;
     let mut result = (Real::NAN, Real::NAN, n);
-    // Two passes: the second fit in the frame of the first fit's normal has (nearly) no slope,
-    // which makes κ insensitive to the initial area-weighted normal.
-    for _ in 0..2 {
+    // The quadratic fit runs twice: the second fit, in the frame of the first fit's normal,
+    // has (nearly) no slope, which makes κ insensitive to the initial area-weighted normal.
+    // The quartic fit is accurate enough in one pass (a second changed κ by < 3 % of its
+    // error and doubled the cost).
+    let passes = if N == 14 { 1 } else { 2 };
+    for _ in 0..passes {
         let helper = if n.x.abs() < 0.9 {
             Vector3::x()
         } else {
