@@ -364,3 +364,110 @@ fn lay_flat(
         area2,
     )
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn stretched(m: &Mesh, s: Real) -> Vec<Vector3<Real>> {
+        m.vertices
+            .iter()
+            .map(|v| Vector3::new(s * v.x, v.y / s.sqrt(), v.z + 0.05 * v.x * v.y))
+            .collect()
+    }
+
+    #[test]
+    fn checkpointed_history_continues_bit_for_bit() {
+        let mesh = Mesh::icosphere(2, 1.0).unwrap();
+        let law = Law::StandardLinearSolid {
+            e_s: 1.0,
+            e_m: 3.0,
+            mu_s: 2.0,
+        };
+        let mut a = Membrane::new(mesh.clone(), law, None).unwrap();
+        let mut f = vec![Vector3::zeros(); mesh.n_vertices()];
+        for n in 1..=5 {
+            a.forces(&stretched(&mesh, 1.0 + 0.02 * n as Real), 0.1, &mut f)
+                .unwrap();
+        }
+        // The history serialises; serde_json's text floats may lose the last bit, so the
+        // bitwise continuation uses the in-memory copy (a binary format keeps the bits).
+        let saved = serde_json::to_string(a.history()).unwrap();
+        let parsed: Vec<ElementHistory> = serde_json::from_str(&saved).unwrap();
+        for (p, q) in parsed.iter().zip(a.history()) {
+            assert!((p.I_G[1] - q.I_G[1]).abs() <= 1e-15 * q.I_G[1].abs());
+        }
+        let mut b = Membrane::new(mesh.clone(), law, None).unwrap();
+        b.set_history(a.history().to_vec()).unwrap();
+        let mut g = vec![Vector3::zeros(); mesh.n_vertices()];
+        for n in 6..=8 {
+            let x = stretched(&mesh, 1.0 + 0.02 * n as Real);
+            a.forces(&x, 0.1, &mut f).unwrap();
+            b.forces(&x, 0.1, &mut g).unwrap();
+            assert!(f == g, "continuation differs");
+        }
+        assert!(
+            Membrane::new(mesh.clone(), Law::NeoHookean { e_s: 1.0 }, None)
+                .unwrap()
+                .history()
+                .is_empty()
+        );
+    }
+
+    #[test]
+    fn no_update_leaves_history_and_total_is_the_sum() {
+        let mesh = Mesh::icosphere(2, 1.0).unwrap();
+        let law = Law::StandardLinearSolid {
+            e_s: 1.0,
+            e_m: 3.0,
+            mu_s: 2.0,
+        };
+        let mut m = Membrane::new(mesh.clone(), law, Some(Bending::new(0.1, 0.0))).unwrap();
+        let x = stretched(&mesh, 1.1);
+        let n = mesh.n_vertices();
+        let (mut t, mut e, mut b) = (
+            vec![Vector3::zeros(); n],
+            vec![Vector3::zeros(); n],
+            vec![Vector3::zeros(); n],
+        );
+        m.forces_no_update(&x, 0.1, &mut t).unwrap();
+        assert!(m.history().iter().all(|h| *h == ElementHistory::default()));
+        m.elastic_forces(&x, 0.1, false, &mut e).unwrap();
+        m.bending_forces(&x, &mut b).unwrap();
+        for i in 0..n {
+            assert!((t[i] - e[i] - b[i]).norm() < 1e-15);
+        }
+        m.forces(&x, 0.1, &mut t).unwrap();
+        assert!(m.history().iter().any(|h| *h != ElementHistory::default()));
+    }
+
+    #[test]
+    fn bad_parameters_are_named() {
+        let mesh = Mesh::icosphere(1, 1.0).unwrap();
+        let e = Membrane::new(
+            mesh.clone(),
+            Law::NeoHookean { e_s: 1.0 },
+            Some(Bending::new(0.0, 0.0)),
+        )
+        .unwrap_err();
+        assert!(e.to_string().contains("E_B"), "{e}");
+        let mut m = Membrane::new(
+            mesh.clone(),
+            Law::KelvinVoigt {
+                e_s: 1.0,
+                mu_s: 1.0,
+            },
+            None,
+        )
+        .unwrap();
+        let mut f = vec![Vector3::zeros(); mesh.n_vertices()];
+        let e = m.forces(&mesh.vertices, 0.0, &mut f).unwrap_err();
+        assert!(e.to_string().contains("dt"), "{e}");
+        let e = m.forces(&mesh.vertices[1..], 0.1, &mut f).unwrap_err();
+        assert!(matches!(e, MembraneError::Length { .. }));
+        let mut x = mesh.vertices.clone();
+        x[5] = Vector3::new(Real::NAN, 0.0, 0.0);
+        let e = m.forces(&x, 0.1, &mut f).unwrap_err();
+        assert!(matches!(e, MembraneError::InvertedElement { .. }), "{e}");
+    }
+}
