@@ -12,6 +12,7 @@
 //!   (f(ε) − f(−ε))/2ε, which removes the ε = 0 residual and the O(ε²) terms, then projected
 //!   on P₂ with the nodal areas;
 //! - the discrete energy of the sphere → 8πE_B.
+//!
 //! Both curvature fits are run: the paper's quadratic fit over the one ring, whose c₀ = 0
 //! residual does NOT converge pointwise (it stays at 0.30 E_B/a³: a discrepancy with the
 //! issue's claim, asserted as measured), and a quartic fit over the two ring, with which every
@@ -98,7 +99,7 @@ fn row(level: u32, fit: CurvatureFit) -> Row {
     let scale = E_B / A.powi(3);
     let res = normal_density(&mut hel, &mesh, x);
     let residual_c0_0 = res.iter().map(|f| f.abs()).fold(0.0, f64::max) / scale;
-    let mut c0_err = |c0: f64| {
+    let c0_err = |c0: f64| {
         let mut h = Helfrich::new(&mesh, Bending { e_b: E_B, c0, fit }).unwrap();
         let k = 1.0 / A;
         let exact = E_B * c0 * k * (2.0 * k - c0);

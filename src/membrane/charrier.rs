@@ -11,6 +11,9 @@
 //! The nodal forces are the forces the membrane exerts on its nodes (−∂E/∂x for the elastic
 //! part): they are what the immersed boundary method spreads to the fluid.
 
+// `!(x > y)` is used on purpose: it also rejects NaN.
+#![allow(clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::Real;
 use nalgebra::{Matrix2, Vector2, Vector3};
 
