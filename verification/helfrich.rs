@@ -5,6 +5,7 @@
 //! - the quadratic-fit curvatures converge to 1/a and 1/a² (observed order reported);
 //! - the cotangent operator gives Δz = −2z/a² on the sphere (order reported);
 //! - with c₀ = 0 the force vanishes up to the discretisation error (order reported);
+//! - with c₀ = 2/a (the sphere of zero energy) the force vanishes likewise;
 //! - with c₀ ≠ 0 the normal force density is E_B c₀ κ(2κ − c₀) (the paper's
 //!   E_B|c₀||2κ + c₀|/a with its c₀ of opposite sign), checked for c₀ = ±1/a;
 //! - on r = a(1 + εP₂(cos θ)) (Y₂₀ unnormalised, P₂ = (3cos²θ − 1)/2) the linear response of
@@ -43,6 +44,7 @@ struct Row {
     residual_c0_0: f64,
     err_c0_pos: f64,
     err_c0_neg: f64,
+    residual_zero_energy: f64,
     p2_coefficient: f64,
     p2_rel_err: f64,
     p2_pointwise: f64,
@@ -111,6 +113,21 @@ fn row(level: u32, fit: CurvatureFit) -> Row {
     };
     let err_c0_pos = c0_err(1.0 / A);
     let err_c0_neg = c0_err(-1.0 / A);
+    // c₀ = 2/a: the sphere of zero bending energy, force zero.
+    let mut hz = Helfrich::new(
+        &mesh,
+        Bending {
+            e_b: E_B,
+            c0: 2.0 / A,
+            fit,
+        },
+    )
+    .unwrap();
+    let residual_zero_energy = normal_density(&mut hz, &mesh, x)
+        .iter()
+        .map(|f| f.abs())
+        .fold(0.0, f64::max)
+        / scale;
 
     let eps = 1e-4;
     let p2: Vec<f64> = x
@@ -141,6 +158,7 @@ fn row(level: u32, fit: CurvatureFit) -> Row {
         residual_c0_0,
         err_c0_pos,
         err_c0_neg,
+        residual_zero_energy,
         p2_coefficient,
         p2_rel_err: (p2_coefficient / -24.0 - 1.0).abs(),
         p2_pointwise,
@@ -221,6 +239,9 @@ fn helfrich_sphere_quick() {
         "{r:?}"
     );
     assert!(r.p2_rel_err < 2.0e-3 && r.energy_rel_err < 1.6e-3, "{r:?}");
+    // c₀ = 2/a: measured 5.02e-3 E_B/a³ at level 4 (quartic); 0.306 with the quadratic fit.
+    assert!(r.residual_zero_energy < 6.5e-3, "{r:?}");
+    assert!((0.25..=0.35).contains(&q.residual_zero_energy), "{q:?}");
     assert!((3.7..=4.1).contains(&o(&orders4, "kappa")), "{orders4}");
     assert!(
         (1.95..=2.4).contains(&o(&orders4, "residual_c0_0")),
@@ -238,6 +259,7 @@ fn helfrich_sphere_quick() {
                     "residual_c0_0": sig(r.residual_c0_0, 2),
                     "err_c0_pos": sig(r.err_c0_pos, 2),
                     "err_c0_neg": sig(r.err_c0_neg, 2),
+                    "residual_c0_2_over_a": sig(r.residual_zero_energy, 2),
                     "p2_coefficient": sig(r.p2_coefficient, 4),
                     "p2_pointwise": sig(r.p2_pointwise, 2),
                     "energy_rel_err": sig(r.energy_rel_err, 2),
