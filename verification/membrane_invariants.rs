@@ -217,3 +217,54 @@ proptest! {
         prop_assert!(torque.norm() / max_norm(&f) < BOUND_SUM);
     }
 }
+
+/// Bending forces (both curvature fits) rotate with a rigid motion of the shape: the fits
+/// work in local tangent frames, and trace and determinant of the fitted shape operator do
+/// not depend on the frame. On a level-3 mesh with nodal noise, measured 6.0e-14 (quadratic)
+/// and 2.7e-13 (quartic: its normal equations amplify round-off by their condition number);
+/// bound 1e-12. The discrete Helfrich force is not momentum conserving: its net force is
+/// printed (not asserted) for the smooth and the noisy shape.
+#[test]
+fn bending_rigid_motion() {
+    use capsule_lbm::membrane::helfrich::CurvatureFit;
+    use capsule_lbm::membrane::Bending;
+    let mesh = Mesh::icosphere(3, 1.0).unwrap();
+    let n = mesh.n_vertices();
+    let mut rng = Rng(3);
+    let smooth = deformed(&mesh, &mut rng, 0.0);
+    let x = deformed(&mesh, &mut rng, 0.01);
+    let rot = Rotation3::from_axis_angle(&Unit::new_normalize(Vector3::new(0.3, -1.0, 0.5)), 2.1);
+    let y: Vec<_> = x
+        .iter()
+        .map(|p| rot * p + Vector3::new(4.0, -2.0, 7.0))
+        .collect();
+    let mut worst = 0.0f64;
+    for fit in [CurvatureFit::OneRingQuadratic, CurvatureFit::TwoRingQuartic] {
+        let bending = Some(Bending {
+            e_b: 1.0,
+            c0: 0.5,
+            fit,
+        });
+        let mut m = Membrane::new(mesh.clone(), LAWS[0], bending).unwrap();
+        let (mut f, mut g) = (vec![Vector3::zeros(); n], vec![Vector3::zeros(); n]);
+        m.bending_forces(&x, &mut f).unwrap();
+        m.bending_forces(&y, &mut g).unwrap();
+        let e = f
+            .iter()
+            .zip(&g)
+            .map(|(a, b)| (rot * a - b).norm())
+            .fold(0.0, f64::max)
+            / max_norm(&f);
+        let total: Vector3<f64> = f.iter().sum();
+        let mut h = vec![Vector3::zeros(); n];
+        m.bending_forces(&smooth, &mut h).unwrap();
+        let total_smooth: Vector3<f64> = h.iter().sum();
+        eprintln!(
+            "{fit:?}: rigid {e:.2e}, net bending force / max: noisy {:.2e}, smooth {:.2e}",
+            total.norm() / max_norm(&f),
+            total_smooth.norm() / max_norm(&h)
+        );
+        worst = worst.max(e);
+    }
+    assert!(worst < 1e-12, "{worst}");
+}
