@@ -6,8 +6,11 @@
 //! gradients. Every step the deformed triangle is laid the same way into a plane; the two
 //! planes are the "common plane" of Charrier et al., in which `F = Σ_i p_i ⊗ ∇N_i` is the
 //! 2×2 deformation gradient. The principle of virtual displacements gives the force on node i,
-//! `f_i = −A₀ P ∇N_i` (eq. 2.16 with σF⁻ᵀ = P and V_vol = A₀·thickness absorbed in the
-//! membrane moduli), which is mapped back to 3D with the deformed plane's basis and summed.
+//! `f_i = −A₀ P ∇N_i`: eq. 2.16 with σF⁻ᵀ = P, ∇N_i taken in the reference plane and
+//! V_vol = A₀·thickness absorbed in the membrane moduli. Eq. 2.16 as printed is the element's
+//! internal nodal load; the force the membrane exerts on its nodes is its negative, which is
+//! the sign used here (the inflated-sphere and invariant cases check it). The 2D forces are
+//! mapped back to 3D with the deformed plane's basis and summed.
 //! The nodal forces are the forces the membrane exerts on its nodes (−∂E/∂x for the elastic
 //! part): they are what the immersed boundary method spreads to the fluid.
 

@@ -5,6 +5,14 @@
 //!
 //! Nodal forces everywhere are the forces the membrane exerts on its nodes (restoring: minus
 //! the energy gradient for the elastic part), ready to be spread to the fluid.
+//!
+//! Use: build a [`Mesh`] (e.g. [`Mesh::icosphere`]), then
+//! `Membrane::new(mesh, Law::StandardLinearSolid { e_s, e_m, mu_s }, Some(Bending::new(e_b, c0)))`;
+//! each step call [`Membrane::forces`] with the node positions and the time step (it advances
+//! the viscoelastic history once). [`Membrane::elastic_forces`] and
+//! [`Membrane::bending_forces`] give the contributions, [`Membrane::forces_no_update`] a pure
+//! evaluation, [`Membrane::history`]/[`Membrane::set_history`] the checkpointable state.
+//! [`VolumeMoments::of`] gives volume, centroid, inertia and the Taylor deformation.
 
 pub mod charrier;
 pub mod geometry;
