@@ -50,7 +50,7 @@ impl Bending {
 /// How κ and κ_g are estimated at a node.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub enum CurvatureFit {
-    /// `w = Au² + Buv + Cv² + Du + Ev` over the one ring (the paper's choice, after [11]).
+    /// `w = Au² + Buv + Cv² + Du + Ev` over the one ring (the paper's choice, after its ref. 11).
     /// Its O(h²) curvature error is not smooth across the mesh, so Δκ, a second difference of
     /// it, does not converge pointwise (see the `helfrich` verification case).
     OneRingQuadratic,
