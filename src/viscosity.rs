@@ -13,6 +13,7 @@ use crate::ibm::Grid;
 use crate::membrane::mesh::{Mesh, NO_NEIGHBOUR};
 use crate::Real;
 use nalgebra::Vector3;
+use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Half width of the Heaviside (2h, eq. 2.9).
@@ -21,6 +22,9 @@ pub const HEAVISIDE_HALF_WIDTH: Real = 2.0;
 /// Width of the band of exact distances. Beyond 2h H is 0 or 1; the row walk only needs the
 /// nodes next to a crossing (|d| ≤ h) in the band, so a margin of h/2 is enough.
 pub const BAND: Real = HEAVISIDE_HALF_WIDTH + 0.5;
+
+/// z planes per parallel task of the distance sweep.
+const SLAB: usize = 4;
 
 /// Smoothed Heaviside of eq. 2.9, h = 1: its derivative is the 1D cosine kernel.
 pub fn heaviside(d: Real) -> Real {
@@ -48,9 +52,12 @@ pub struct ViscosityField {
     tri_neighbours: Vec<[u32; 3]>,
     face_normal: Vec<Vector3<Real>>,
     vertex_normal: Vec<Vector3<Real>>,
+    /// Centroid and circumscribing radius (about the centroid) of each triangle.
+    balls: Vec<(Vector3<Real>, Real)>,
     distance: Vec<Real>,
-    /// Nodes given a distance by the last update, so the next one resets only those.
-    touched: Vec<u32>,
+    /// Per z slab, the nodes (slab-local indices) given a distance by the last update, so the
+    /// next one resets only those.
+    touched: Vec<Vec<u32>>,
 }
 
 impl ViscosityField {
@@ -65,8 +72,9 @@ impl ViscosityField {
                 .collect(),
             face_normal: vec![Vector3::zeros(); mesh.n_triangles()],
             vertex_normal: vec![Vector3::zeros(); mesh.n_vertices()],
+            balls: vec![(Vector3::zeros(), 0.0); mesh.n_triangles()],
             distance: vec![Real::INFINITY; grid.len()],
-            touched: Vec::with_capacity(1 << 16),
+            touched: vec![Vec::with_capacity(1 << 12); grid.nz.div_ceil(SLAB)],
         }
     }
 
@@ -81,106 +89,122 @@ impl ViscosityField {
         &self.distance
     }
 
-    /// Recomputes the signed distance for the membrane at `positions`.
+    /// Recomputes the signed distance for the membrane at `positions`. Slabs of z planes are
+    /// filled in parallel; each node is written by one slab only and triangles are visited
+    /// in index order, so the result does not depend on the thread count.
     pub fn update_distance(&mut self, positions: &[Vector3<Real>]) {
         self.pseudo_normals(positions);
-        for &n in &self.touched {
-            self.distance[n as usize] = Real::INFINITY;
-        }
-        self.touched.clear();
         let g = self.grid;
-        for (t, tri) in self.triangles.iter().enumerate() {
-            let x = [
-                positions[tri[0] as usize],
-                positions[tri[1] as usize],
-                positions[tri[2] as usize],
-            ];
-            let centroid = (x[0] + x[1] + x[2]) / 3.0;
-            let radius = (x[0] - centroid)
-                .norm()
-                .max((x[1] - centroid).norm())
-                .max((x[2] - centroid).norm());
-            // Every node within BAND of the triangle lies in the ball of radius
-            // `radius + BAND` about its centroid: visit that ball row by row.
-            let big = radius + BAND;
-            let c = centroid;
-            for k in (c.z - big).ceil() as i64..=(c.z + big).floor() as i64 {
-                let Some(kw) = g.wrap(2, k) else { continue };
-                let rk2 = big * big - (k as Real - c.z).powi(2);
-                if rk2 < 0.0 {
-                    continue;
+        let plane = g.nx * g.ny;
+        let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
+        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let balls = &self.balls;
+        self.distance
+            .par_chunks_mut(plane * SLAB)
+            .zip(self.touched.par_iter_mut())
+            .enumerate()
+            .for_each(|(s, (dist, touched))| {
+                let k_lo = s * SLAB;
+                let k_hi = (k_lo + SLAB).min(g.nz);
+                for &n in touched.iter() {
+                    dist[n as usize] = Real::INFINITY;
                 }
-                let rk = rk2.sqrt();
-                for j in (c.y - rk).ceil() as i64..=(c.y + rk).floor() as i64 {
-                    let Some(jw) = g.wrap(1, j) else { continue };
-                    let ri2 = rk2 - (j as Real - c.y).powi(2);
-                    if ri2 < 0.0 {
+                touched.clear();
+                for (t, tri) in triangles.iter().enumerate() {
+                    // Every node within BAND of the triangle lies in the ball of radius
+                    // `radius + BAND` about its centroid: visit that ball row by row.
+                    let (c, radius) = balls[t];
+                    let big = radius + BAND;
+                    let (kmin, kmax) = ((c.z - big).ceil() as i64, (c.z + big).floor() as i64);
+                    // Most triangles miss this slab; a ball that wraps a periodic face is
+                    // sorted out plane by plane below.
+                    let in_grid = kmin >= 0 && kmax < g.nz as i64;
+                    if (in_grid || !g.periodic[2]) && (kmax < k_lo as i64 || kmin >= k_hi as i64) {
                         continue;
                     }
-                    let ri = ri2.sqrt();
-                    let (mut i0, mut i1) = ((c.x - ri).ceil() as i64, (c.x + ri).floor() as i64);
-                    if !g.periodic[0] {
-                        i0 = i0.max(0);
-                        i1 = i1.min(g.nx as i64 - 1);
-                    }
-                    if i0 > i1 {
-                        continue;
-                    }
-                    // The row wraps by comparison, not division.
-                    let mut iw = g.wrap(0, i0).unwrap_or(0);
-                    for i in i0..=i1 {
-                        if i > i0 {
-                            iw += 1;
-                            if iw == g.nx {
-                                iw = 0;
-                            }
-                        }
-                        let p = Vector3::new(i as Real, j as Real, k as Real);
-                        let n = g.index(iw, jw, kw);
-                        // Each node sits in the boxes of dozens of triangles: a bounding-sphere
-                        // test against the best distance so far skips most closest-point
-                        // evaluations.
-                        let reach = radius + self.distance[n].abs().min(BAND);
-                        if (p - centroid).norm_squared() >= reach * reach {
+                    let x = [
+                        positions[tri[0] as usize],
+                        positions[tri[1] as usize],
+                        positions[tri[2] as usize],
+                    ];
+                    for k in kmin..=kmax {
+                        let Some(kw) = g.wrap(2, k) else { continue };
+                        if kw < k_lo || kw >= k_hi {
                             continue;
                         }
-                        let (cp, feature) = closest_point(&p, &x);
-                        let dist = (p - cp).norm();
-                        if dist < self.distance[n].abs() {
-                            if self.distance[n].is_infinite() {
-                                self.touched.push(n as u32);
+                        let rk2 = big * big - (k as Real - c.z).powi(2);
+                        if rk2 < 0.0 {
+                            continue;
+                        }
+                        let rk = rk2.sqrt();
+                        for j in (c.y - rk).ceil() as i64..=(c.y + rk).floor() as i64 {
+                            let Some(jw) = g.wrap(1, j) else { continue };
+                            let ri2 = rk2 - (j as Real - c.y).powi(2);
+                            if ri2 < 0.0 {
+                                continue;
                             }
-                            let pn = match feature {
-                                Feature::Face => self.face_normal[t],
-                                Feature::Vertex(c) => self.vertex_normal[tri[c] as usize],
-                                Feature::Edge(c) => {
-                                    let nb = self.tri_neighbours[t][c];
-                                    let other = if nb == NO_NEIGHBOUR {
-                                        Vector3::zeros()
-                                    } else {
-                                        self.face_normal[nb as usize]
-                                    };
-                                    self.face_normal[t] + other
+                            let ri = ri2.sqrt();
+                            let (mut i0, mut i1) =
+                                ((c.x - ri).ceil() as i64, (c.x + ri).floor() as i64);
+                            if !g.periodic[0] {
+                                i0 = i0.max(0);
+                                i1 = i1.min(g.nx as i64 - 1);
+                            }
+                            if i0 > i1 {
+                                continue;
+                            }
+                            // The row wraps by comparison, not division.
+                            let mut iw = g.wrap(0, i0).unwrap_or(0);
+                            let row = g.index(0, jw, kw) - k_lo * plane;
+                            for i in i0..=i1 {
+                                if i > i0 {
+                                    iw += 1;
+                                    if iw == g.nx {
+                                        iw = 0;
+                                    }
                                 }
-                            };
-                            self.distance[n] = if (p - cp).dot(&pn) >= 0.0 {
-                                dist
-                            } else {
-                                -dist
-                            };
+                                let n = row + iw;
+                                let p = Vector3::new(i as Real, j as Real, k as Real);
+                                // Each node sits in the balls of dozens of triangles: a
+                                // bounding-sphere test against the best distance so far skips
+                                // most closest-point evaluations.
+                                let reach = radius + dist[n].abs().min(BAND);
+                                if (p - c).norm_squared() >= reach * reach {
+                                    continue;
+                                }
+                                let (cp, feature) = closest_point(&p, &x);
+                                let d = (p - cp).norm();
+                                if d < dist[n].abs() {
+                                    if dist[n].is_infinite() {
+                                        touched.push(n as u32);
+                                    }
+                                    let pn = match feature {
+                                        Feature::Face => face_normal[t],
+                                        Feature::Vertex(v) => vertex_normal[tri[v] as usize],
+                                        Feature::Edge(e) => {
+                                            let nb = neighbours[t][e];
+                                            let other = if nb == NO_NEIGHBOUR {
+                                                Vector3::zeros()
+                                            } else {
+                                                face_normal[nb as usize]
+                                            };
+                                            face_normal[t] + other
+                                        }
+                                    };
+                                    dist[n] = if (p - cp).dot(&pn) >= 0.0 { d } else { -d };
+                                }
+                            }
                         }
                     }
                 }
-            }
-        }
-        // Beyond the band the closest triangle may not have visited the node, so its sign
-        // could be wrong: only band values seed the row walk of `update`.
-        for &n in &self.touched {
-            let d = &mut self.distance[n as usize];
-            if d.abs() >= BAND {
-                *d = Real::INFINITY;
-            }
-        }
+                // Beyond the band the closest triangle may not have visited the node, so its
+                // sign could be wrong: only band values seed the row walk of `update`.
+                for &n in touched.iter() {
+                    if dist[n as usize].abs() >= BAND {
+                        dist[n as usize] = Real::INFINITY;
+                    }
+                }
+            });
     }
 
     /// Eq. 2.10 at every node into `out` (length of the grid): μ_c inside, μ_a outside, and
@@ -197,14 +221,12 @@ impl ViscosityField {
         self.update_distance(positions);
         let g = self.grid;
         let side = |inside: bool| if inside { mu_c } else { mu_a };
-        for k in 0..g.nz {
-            for j in 0..g.ny {
-                let row = g.index(0, j, k);
-                let d = &self.distance[row..row + g.nx];
-                let o = &mut out[row..row + g.nx];
+        out.par_chunks_mut(g.nx)
+            .zip(self.distance.par_chunks(g.nx))
+            .for_each(|(o, d)| {
                 let Some(first) = d.iter().position(|v| v.is_finite()) else {
                     o.fill(mu_a);
-                    continue;
+                    return;
                 };
                 let mut inside = d[first] < 0.0;
                 let steps = if g.periodic[0] { g.nx } else { g.nx - first };
@@ -220,8 +242,7 @@ impl ViscosityField {
                 if !g.periodic[0] {
                     o[..first].fill(side(d[first] < 0.0));
                 }
-            }
-        }
+            });
     }
 
     fn pseudo_normals(&mut self, positions: &[Vector3<Real>]) {
@@ -234,6 +255,14 @@ impl ViscosityField {
             ];
             let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
             self.face_normal[t] = n;
+            let c = (x[0] + x[1] + x[2]) / 3.0;
+            self.balls[t] = (
+                c,
+                (x[0] - c)
+                    .norm()
+                    .max((x[1] - c).norm())
+                    .max((x[2] - c).norm()),
+            );
             for c in 0..3 {
                 let a = x[(c + 1) % 3] - x[c];
                 let b = x[(c + 2) % 3] - x[c];
