@@ -4,6 +4,8 @@
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
 mod common;
+mod helfrich;
+mod ibm_identities;
 mod lbm_bad_input;
 mod lbm_conservation;
 mod lbm_couette;
@@ -11,3 +13,7 @@ mod lbm_determinism;
 mod lbm_layered_couette;
 mod lbm_poiseuille;
 mod lbm_shear_wave;
+mod membrane_geometry;
+mod membrane_invariants;
+mod membrane_stretch;
+mod sls;
