@@ -20,18 +20,7 @@ use capsule_lbm::lbm::{
     rate_of_viscosity, viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams,
 };
 use capsule_lbm::report::plot::{Plot, Series};
-use std::f64::consts::PI;
-
-/// Paper eq. 2.9 with h = 1.
-fn heaviside(d: f64) -> f64 {
-    if d < -2.0 {
-        0.0
-    } else if d > 2.0 {
-        1.0
-    } else {
-        0.5 * (1.0 + d / 2.0 + (PI * d / 2.0).sin() / PI)
-    }
-}
+use capsule_lbm::viscosity::heaviside;
 
 #[test]
 fn layered_couette_sharp_and_smoothed() {
