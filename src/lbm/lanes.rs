@@ -42,6 +42,22 @@ impl<const L: usize> Lanes<L> {
     pub fn store(self, s: &mut [Real]) {
         s[..L].copy_from_slice(&self.0);
     }
+    /// Loads `L` values from `p`.
+    ///
+    /// # Safety
+    /// `p..p+L` must be readable.
+    #[inline(always)]
+    pub unsafe fn load_ptr(p: *const Real) -> Self {
+        Lanes(std::ptr::read_unaligned(p as *const [Real; L]))
+    }
+    /// Stores the `L` values at `p`.
+    ///
+    /// # Safety
+    /// `p..p+L` must be writable and not aliased.
+    #[inline(always)]
+    pub unsafe fn store_ptr(self, p: *mut Real) {
+        std::ptr::write_unaligned(p as *mut [Real; L], self.0)
+    }
 }
 
 macro_rules! lane_op {

@@ -139,29 +139,36 @@ fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool>(
 ) {
     type V = Lanes<LANES>;
     let c = row0 + x;
+    // Bounds: the row's source rows and the fields hold cells row0..row0+nx, and the caller
+    // keeps 1 <= x and x + LANES < nx, so every shifted read x - shift ∈ [0, nx) is in range.
+    debug_assert!(x >= 1);
     let mut f = [V::splat(0.0); Q];
     for i in 0..Q {
         let s0 = (rs.base[i] as isize + x as isize - rs.shift[i]) as usize;
-        f[i] = V::load(&src[s0..s0 + LANES]) + V::splat(rs.corr[i]);
+        debug_assert!(s0 + LANES <= src.len());
+        // SAFETY: see the bound above.
+        f[i] = unsafe { V::load_ptr(src.as_ptr().add(s0)) } + V::splat(rs.corr[i]);
     }
+    // SAFETY: force and viscosity fields have one value per cell and c + LANES <= cells.
     let force = if FORCE {
-        [
-            V::load(&fx[c..c + LANES]),
-            V::load(&fy[c..c + LANES]),
-            V::load(&fz[c..c + LANES]),
-        ]
+        unsafe {
+            [
+                V::load_ptr(fx.as_ptr().add(c)),
+                V::load_ptr(fy.as_ptr().add(c)),
+                V::load_ptr(fz.as_ptr().add(c)),
+            ]
+        }
     } else {
         [V::splat(0.0); 3]
     };
     let s = if FIELD {
-        V::load(&field[c..c + LANES])
+        unsafe { V::load_ptr(field.as_ptr().add(c)) }
     } else {
         V::splat(s_nu)
     };
     collide::<V, GUO>(&mut f, force, s, rates);
     for (i, v) in f.iter().enumerate() {
         // SAFETY: as in the row loop: cells c..c+LANES belong to this row only.
-        let dst = unsafe { std::slice::from_raw_parts_mut(out.0.add(i * n + c), LANES) };
-        v.store(dst);
+        unsafe { v.store_ptr(out.0.add(i * n + c)) };
     }
 }
