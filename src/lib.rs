@@ -18,11 +18,13 @@
 //!
 //! Each physics module knows its own physics only; I/O and plots ([`report`]) are leaves.
 
+pub mod coupling;
 pub mod ibm;
 pub mod lbm;
 pub mod membrane;
 pub mod report;
 pub mod scene;
+pub mod sim;
 pub mod units;
 pub mod viscosity;
 

@@ -137,6 +137,11 @@ pub struct NumericsSection {
     pub forcing: String,
     /// Immersed-boundary delta kernel: `cosine` (eq. 2.5, default) or `peskin4`.
     pub kernel: String,
+    /// Curvature estimate of the bending force: `quartic` (a quartic fit over the two ring,
+    /// default: the force converges at second order) or `quadratic` (the paper's one-ring
+    /// quadratic fit, whose force on a sphere does not converge with refinement; see the
+    /// `helfrich` verification case). Used only when Eb > 0.
+    pub curvature_fit: String,
 }
 
 impl Default for NumericsSection {
@@ -145,6 +150,7 @@ impl Default for NumericsSection {
             tau: 1.0,
             forcing: "paper".into(),
             kernel: "cosine".into(),
+            curvature_fit: "quartic".into(),
         }
     }
 }
@@ -287,6 +293,13 @@ impl Scene {
                 field: "numerics.kernel".into(),
                 value: n.kernel.clone(),
                 bound: "must be `cosine` or `peskin4`".into(),
+            });
+        }
+        if !matches!(n.curvature_fit.as_str(), "quartic" | "quadratic") {
+            return Err(SceneError::Field {
+                field: "numerics.curvature_fit".into(),
+                value: n.curvature_fit.clone(),
+                bound: "must be `quartic` or `quadratic`".into(),
             });
         }
         for (i, axis) in ["x", "y", "z"].iter().enumerate() {

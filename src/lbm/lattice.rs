@@ -506,6 +506,66 @@ impl Lattice {
         )
     }
 
+    /// Velocity u = (j + F/2)/ρ on a box of nodes starting at `origin` (wrapped periodically in
+    /// x and z, and in y when the lattice is periodic; rows outside the walls give zero), of
+    /// `size` nodes, x fastest, written into `u` (each of length size[0]·size[1]·size[2]).
+    /// This is what the immersed boundary reads: only the nodes near the membrane.
+    pub fn velocity_box(&self, origin: [i64; 3], size: [usize; 3], u: [&mut [Real]; 3]) {
+        let d = self.params.dims;
+        let [ux, uy, uz] = u;
+        let wrap = |v: i64, n: usize| v.rem_euclid(n as i64) as usize;
+        let f = self.f.get();
+        let mut o = 0;
+        for k in 0..size[2] {
+            let z = wrap(origin[2] + k as i64, d.nz);
+            for j in 0..size[1] {
+                let yy = origin[1] + j as i64;
+                let y = match self.params.boundary {
+                    Boundary::Periodic => Some(wrap(yy, d.ny)),
+                    Boundary::Walls { .. } => (0..d.ny as i64).contains(&yy).then_some(yy as usize),
+                };
+                let Some(y) = y else {
+                    for _ in 0..size[0] {
+                        (ux[o], uy[o], uz[o]) = (0.0, 0.0, 0.0);
+                        o += 1;
+                    }
+                    continue;
+                };
+                let rs = self.row_sources(y, z);
+                for i in 0..size[0] {
+                    let x = wrap(origin[0] + i as i64, d.nx);
+                    let mut g = [0.0; Q];
+                    for (q, gq) in g.iter_mut().enumerate() {
+                        *gq = f[rs.at(q, x, d.nx)] + rs.corr[q];
+                    }
+                    let (rho, jm) = mrt::density_momentum(&g);
+                    let c = d.cell(x, y, z);
+                    let fc = match &self.force {
+                        Some(fo) => [fo[0][c], fo[1][c], fo[2][c]],
+                        None => [0.0; 3],
+                    };
+                    let inv = 1.0 / rho;
+                    ux[o] = (jm[0] + 0.5 * fc[0]) * inv;
+                    uy[o] = (jm[1] + 0.5 * fc[1]) * inv;
+                    uz[o] = (jm[2] + 0.5 * fc[2]) * inv;
+                    o += 1;
+                }
+            }
+        }
+    }
+
+    /// Changes the wall velocities (starting or stopping the shear); validated like
+    /// [`LatticeParams::validate`].
+    pub fn set_boundary(&mut self, boundary: Boundary) -> Result<(), LbmError> {
+        let p = LatticeParams {
+            boundary,
+            ..self.params
+        };
+        p.validate()?;
+        self.params = p;
+        Ok(())
+    }
+
     /// Density and velocity fields (each of length nx·ny·nz, cell order).
     pub fn macroscopic(&self) -> (Vec<Real>, [Vec<Real>; 3]) {
         use rayon::prelude::*;

@@ -1,0 +1,372 @@
+//! One fluid–structure step, in the paper's order (§2.2–2.5):
+//!
+//! 1. interpolate the fluid velocity to the membrane nodes (eq. 2.6);
+//! 2. move the nodes by forward Euler, dt = 1 (eq. 2.7);
+//! 3. membrane forces: elastic/viscoelastic (eqs. 2.11–2.16) and bending when present
+//!    (eqs. 2.17–2.21);
+//! 4. spread them to the lattice force field (eq. 2.8);
+//! 5. when V ≠ 1, rebuild the viscosity field from the smoothed Heaviside (eqs. 2.9–2.10);
+//! 6. one lattice Boltzmann step with that force and viscosity (eqs. 2.1–2.3).
+//!
+//! This is the one place where the fluid, the membrane and the immersed boundary meet. The
+//! immersed-boundary work is done on a box of nodes around the membrane (a [`Window`], with
+//! periodic wrap in x and z): the velocity is formed only there, the force field is cleared
+//! and filled only there, and the viscosity field is rebuilt only there, so the cost of steps
+//! 1–5 scales with the capsule, not with the lattice. Interpolation uses u = (j + F/2)/ρ with
+//! the force spread in the previous step.
+
+use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4};
+use crate::lbm::{rate_of_viscosity, Lattice};
+use crate::membrane::{Membrane, MembraneError, Mesh};
+use crate::viscosity::{ViscosityField, BAND};
+use crate::Real;
+use nalgebra::Vector3;
+use serde::{Deserialize, Serialize};
+
+/// The immersed-boundary delta kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub enum Kernel {
+    /// The paper's 4-point cosine kernel (eq. 2.5).
+    Cosine,
+    /// Peskin's standard 4-point kernel.
+    Peskin4,
+}
+
+/// A box of lattice nodes: `origin` may be negative or past the end (it wraps periodically in
+/// x and z); in y it is clipped to the walls.
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
+pub struct Window {
+    pub origin: [i64; 3],
+    pub size: [usize; 3],
+}
+
+impl Window {
+    /// The nodes within `margin` of the bounding box of `points`, clipped to [0, ny) in y.
+    pub fn around(
+        points: &[Vector3<Real>],
+        margin: Real,
+        dims: [usize; 3],
+    ) -> Result<Window, CouplingError> {
+        let mut lo = [Real::INFINITY; 3];
+        let mut hi = [Real::NEG_INFINITY; 3];
+        for p in points {
+            for d in 0..3 {
+                lo[d] = lo[d].min(p[d]);
+                hi[d] = hi[d].max(p[d]);
+            }
+        }
+        let mut origin = [0i64; 3];
+        let mut size = [0usize; 3];
+        for d in 0..3 {
+            if !(lo[d].is_finite() && hi[d].is_finite()) {
+                return Err(CouplingError::NonFinite);
+            }
+            let mut a = (lo[d] - margin).floor() as i64;
+            let mut b = (hi[d] + margin).ceil() as i64;
+            if d == 1 {
+                a = a.max(0);
+                b = b.min(dims[1] as i64 - 1);
+            }
+            let n = (b - a + 1).max(0) as usize;
+            if n > dims[d] {
+                return Err(CouplingError::TooLarge {
+                    axis: d,
+                    extent: n,
+                    lattice: dims[d],
+                });
+            }
+            origin[d] = a;
+            size[d] = n;
+        }
+        Ok(Window { origin, size })
+    }
+
+    pub fn len(&self) -> usize {
+        self.size[0] * self.size[1] * self.size[2]
+    }
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The plain grid of the box, for the immersed-boundary operators.
+    pub fn grid(&self) -> Grid {
+        Grid::new(self.size[0], self.size[1], self.size[2], [false; 3])
+    }
+
+    /// Calls `f(local index, lattice cell)` for every node of the box, x fastest.
+    pub fn for_each(&self, dims: [usize; 3], mut f: impl FnMut(usize, usize)) {
+        let mut o = 0;
+        for k in 0..self.size[2] {
+            let z = (self.origin[2] + k as i64).rem_euclid(dims[2] as i64) as usize;
+            for j in 0..self.size[1] {
+                let y = (self.origin[1] + j as i64).rem_euclid(dims[1] as i64) as usize;
+                let row = dims[0] * (y + dims[1] * z);
+                for i in 0..self.size[0] {
+                    let x = (self.origin[0] + i as i64).rem_euclid(dims[0] as i64) as usize;
+                    f(o, row + x);
+                    o += 1;
+                }
+            }
+        }
+    }
+
+    fn origin_vec(&self) -> Vector3<Real> {
+        Vector3::new(
+            self.origin[0] as Real,
+            self.origin[1] as Real,
+            self.origin[2] as Real,
+        )
+    }
+}
+
+/// What can stop a coupled step.
+#[derive(Debug, thiserror::Error, Clone, PartialEq)]
+pub enum CouplingError {
+    #[error("membrane: {0}")]
+    Membrane(#[from] MembraneError),
+    #[error("a membrane node position is not finite")]
+    NonFinite,
+    #[error(
+        "the capsule spans {extent} nodes along axis {axis}, more than the lattice's {lattice}"
+    )]
+    TooLarge {
+        axis: usize,
+        extent: usize,
+        lattice: usize,
+    },
+}
+
+/// The capsule: its membrane model and the state of its nodes.
+#[derive(Clone, Debug)]
+pub struct Capsule {
+    pub membrane: Membrane,
+    /// Node positions in lattice coordinates (node (i, j, k) of the lattice sits at (i, j, k)).
+    pub positions: Vec<Vector3<Real>>,
+    /// Velocities interpolated in the last step (eq. 2.6).
+    pub velocities: Vec<Vector3<Real>>,
+    /// Nodal forces of the last step (what was spread).
+    pub forces: Vec<Vector3<Real>>,
+}
+
+impl Capsule {
+    pub fn new(membrane: Membrane, positions: Vec<Vector3<Real>>) -> Capsule {
+        let n = positions.len();
+        Capsule {
+            membrane,
+            positions,
+            velocities: vec![Vector3::zeros(); n],
+            forces: vec![Vector3::zeros(); n],
+        }
+    }
+}
+
+/// The viscosity contrast: only built when V ≠ 1.
+#[derive(Clone, Debug)]
+struct ViscosityCoupling {
+    mu_c: Real,
+    mu_a: Real,
+    s_outer: Real,
+    mesh: Mesh,
+    field: Option<ViscosityField>,
+    mu: Vec<Real>,
+    window: Option<Window>,
+}
+
+/// Margin of the interpolation/spreading box: the kernel's half support plus one node for
+/// the move of this step.
+const IB_MARGIN: Real = 3.0;
+
+/// The state of the coupling between steps and its scratch memory.
+#[derive(Clone, Debug)]
+pub struct Coupling {
+    kernel: Kernel,
+    dims: [usize; 3],
+    local: Vec<Vector3<Real>>,
+    u_box: [Vec<Real>; 3],
+    f_box: [Vec<Real>; 3],
+    /// Where the lattice's force field is non-zero (the box of the last spreading).
+    force_window: Option<Window>,
+    visc: Option<ViscosityCoupling>,
+}
+
+impl Coupling {
+    /// `viscosity`: `Some((μ_c, μ_a))` (kinematic, lattice units) when the inner and outer
+    /// viscosities differ; `mesh` gives the connectivity for the signed distance.
+    pub fn new(
+        kernel: Kernel,
+        dims: [usize; 3],
+        mesh: &Mesh,
+        viscosity: Option<(Real, Real)>,
+    ) -> Coupling {
+        let n = mesh.n_vertices();
+        Coupling {
+            kernel,
+            dims,
+            local: vec![Vector3::zeros(); n],
+            u_box: Default::default(),
+            f_box: Default::default(),
+            force_window: None,
+            visc: viscosity.map(|(mu_c, mu_a)| ViscosityCoupling {
+                mu_c,
+                mu_a,
+                s_outer: rate_of_viscosity(mu_a),
+                mesh: mesh.clone(),
+                field: None,
+                mu: Vec::new(),
+                window: None,
+            }),
+        }
+    }
+
+    pub fn force_window(&self) -> Option<Window> {
+        self.force_window
+    }
+    pub fn kernel(&self) -> Kernel {
+        self.kernel
+    }
+
+    /// One coupled step (the module docs give the order).
+    pub fn step(
+        &mut self,
+        lattice: &mut Lattice,
+        capsule: &mut Capsule,
+    ) -> Result<(), CouplingError> {
+        self.interpolate(lattice, capsule)?;
+        for (x, u) in capsule.positions.iter_mut().zip(&capsule.velocities) {
+            *x += u; // eq. 2.7 with dt = 1
+        }
+        capsule
+            .membrane
+            .forces(&capsule.positions, 1.0, &mut capsule.forces)?;
+        self.spread(lattice, capsule)?;
+        self.viscosity(lattice, &capsule.positions)?;
+        lattice.step();
+        Ok(())
+    }
+
+    /// Eq. 2.6 on the box around the membrane.
+    pub fn interpolate(
+        &mut self,
+        lattice: &Lattice,
+        capsule: &mut Capsule,
+    ) -> Result<(), CouplingError> {
+        let w = Window::around(&capsule.positions, IB_MARGIN, self.dims)?;
+        for c in self.u_box.iter_mut() {
+            c.resize(w.len(), 0.0);
+        }
+        {
+            let [ux, uy, uz] = &mut self.u_box;
+            lattice.velocity_box(w.origin, w.size, [ux, uy, uz]);
+        }
+        let o = w.origin_vec();
+        for (l, x) in self.local.iter_mut().zip(&capsule.positions) {
+            *l = x - o;
+        }
+        let g = w.grid();
+        let u = [&self.u_box[0][..], &self.u_box[1][..], &self.u_box[2][..]];
+        match self.kernel {
+            Kernel::Cosine => {
+                ibm::interpolate::<Cosine4>(&g, u, &self.local, &mut capsule.velocities)
+            }
+            Kernel::Peskin4 => {
+                ibm::interpolate::<Peskin4>(&g, u, &self.local, &mut capsule.velocities)
+            }
+        }
+        Ok(())
+    }
+
+    /// Eq. 2.8: clears the previous box of the lattice force field and spreads the nodal forces
+    /// into the new one.
+    pub fn spread(
+        &mut self,
+        lattice: &mut Lattice,
+        capsule: &Capsule,
+    ) -> Result<(), CouplingError> {
+        let w = Window::around(&capsule.positions, IB_MARGIN, self.dims)?;
+        let dims = self.dims;
+        let field = lattice.force_mut();
+        if let Some(old) = self.force_window {
+            old.for_each(dims, |_, c| {
+                for f in field.iter_mut() {
+                    f[c] = 0.0;
+                }
+            });
+        }
+        for c in self.f_box.iter_mut() {
+            c.clear();
+            c.resize(w.len(), 0.0);
+        }
+        let o = w.origin_vec();
+        for (l, x) in self.local.iter_mut().zip(&capsule.positions) {
+            *l = x - o;
+        }
+        let g = w.grid();
+        let [fx, fy, fz] = &mut self.f_box;
+        match self.kernel {
+            Kernel::Cosine => {
+                spread_with::<Cosine4>(&g, &self.local, &capsule.forces, [fx, fy, fz])
+            }
+            Kernel::Peskin4 => {
+                spread_with::<Peskin4>(&g, &self.local, &capsule.forces, [fx, fy, fz])
+            }
+        }
+        let fb = &self.f_box;
+        w.for_each(dims, |l, c| {
+            for d in 0..3 {
+                field[d][c] += fb[d][l];
+            }
+        });
+        self.force_window = Some(w);
+        Ok(())
+    }
+
+    /// Eqs. 2.9–2.10 on the box around the membrane (nothing when V = 1).
+    pub fn viscosity(
+        &mut self,
+        lattice: &mut Lattice,
+        positions: &[Vector3<Real>],
+    ) -> Result<(), CouplingError> {
+        let Some(v) = self.visc.as_mut() else {
+            return Ok(());
+        };
+        let w = Window::around(positions, BAND + 2.0, self.dims)?;
+        let dims = self.dims;
+        let s_field = lattice.s_nu_field_mut();
+        if let Some(old) = v.window {
+            let s = v.s_outer;
+            old.for_each(dims, |_, c| s_field[c] = s);
+        }
+        let g = w.grid();
+        if v.field.as_ref().map(|f| *f.grid()) != Some(g) {
+            v.field = Some(ViscosityField::new(g, &v.mesh));
+        }
+        v.mu.clear();
+        v.mu.resize(w.len(), v.mu_a);
+        let o = w.origin_vec();
+        let local: Vec<Vector3<Real>> = positions.iter().map(|x| x - o).collect();
+        v.field
+            .as_mut()
+            .expect("built above")
+            .update(&local, v.mu_c, v.mu_a, &mut v.mu);
+        let mu = &v.mu;
+        w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
+        v.window = Some(w);
+        Ok(())
+    }
+
+    /// Restores the box of the force field after a checkpoint (the lattice's force field
+    /// itself is restored by the caller).
+    pub fn set_force_window(&mut self, w: Option<Window>) {
+        self.force_window = w;
+    }
+}
+
+fn spread_with<K: DeltaKernel>(
+    g: &Grid,
+    points: &[Vector3<Real>],
+    forces: &[Vector3<Real>],
+    f: [&mut Vec<Real>; 3],
+) {
+    let [fx, fy, fz] = f;
+    ibm::spread::<K>(g, points, forces, [&mut fx[..], &mut fy[..], &mut fz[..]]);
+}
