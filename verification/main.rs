@@ -17,3 +17,5 @@ mod membrane_geometry;
 mod membrane_invariants;
 mod membrane_stretch;
 mod sls;
+mod capsule_common;
+mod capsule_elastic;

@@ -1,0 +1,56 @@
+//! Shared helpers of the capsule cases: running a scene, reading reference curves.
+#![allow(dead_code)]
+
+use capsule_lbm::scene::Scene;
+use capsule_lbm::sim::{Sample, Simulation};
+use std::path::PathBuf;
+
+/// Runs a scene to its end, sampling every `every_kt`.
+pub fn run_scene(toml: &str, every_kt: f64) -> (Simulation, Vec<Sample>) {
+    let scene = Scene::from_toml(toml).expect("scene parses");
+    let mut sim = Simulation::new(&scene).expect("scene is valid");
+    let every = ((every_kt / sim.units.k).round() as u64).max(1);
+    let mut samples = vec![sim.sample()];
+    while sim.step < sim.total_steps() {
+        sim.advance().expect("step");
+        if sim.step % every == 0 || sim.step == sim.total_steps() {
+            let s = sim.sample();
+            sim.check(&s).expect("stable");
+            samples.push(s);
+        }
+    }
+    (sim, samples)
+}
+
+/// A digitised curve `kt,D` from `reference-data/` (comment lines start with `#`).
+pub fn reference_curve(file: &str) -> Vec<(f64, f64)> {
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("reference-data").join(file);
+    let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.trim().is_empty())
+        .skip(1)
+        .map(|l| {
+            let mut it = l.split(',').map(|v| v.trim().parse::<f64>().unwrap());
+            (it.next().unwrap(), it.next().unwrap())
+        })
+        .collect()
+}
+
+/// Linear interpolation of a sampled curve at x (clamped to its ends).
+pub fn interp(curve: &[(f64, f64)], x: f64) -> f64 {
+    if x <= curve[0].0 {
+        return curve[0].1;
+    }
+    for w in curve.windows(2) {
+        if x <= w[1].0 {
+            let t = (x - w[0].0) / (w[1].0 - w[0].0);
+            return w[0].1 + t * (w[1].1 - w[0].1);
+        }
+    }
+    curve[curve.len() - 1].1
+}
+
+/// D_xy(kt) of a run.
+pub fn d_curve(samples: &[Sample]) -> Vec<(f64, f64)> {
+    samples.iter().map(|s| (s.kt, s.d_xy)).collect()
+}
