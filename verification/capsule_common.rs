@@ -24,7 +24,9 @@ pub fn run_scene(toml: &str, every_kt: f64) -> (Simulation, Vec<Sample>) {
 
 /// A digitised curve `kt,D` from `reference-data/` (comment lines start with `#`).
 pub fn reference_curve(file: &str) -> Vec<(f64, f64)> {
-    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("reference-data").join(file);
+    let path = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("reference-data")
+        .join(file);
     let text = std::fs::read_to_string(&path).unwrap_or_else(|e| panic!("{}: {e}", path.display()));
     text.lines()
         .filter(|l| !l.starts_with('#') && !l.trim().is_empty())

@@ -21,7 +21,11 @@ fn scene(ca: f64, radius: f64, level: u32, tau: f64, kt: f64) -> String {
 /// Runs the four capillary numbers; returns (Ca, D at the end, R&P at the same kt, max curve
 /// difference over the reference points).
 fn compare(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<(f64, f64, f64, f64)> {
-    let mut plot = Plot::new(format!("Elastic capsule vs Ramanujan & Pozrikidis 1998 ({tier})"), "kt", "D_xy");
+    let mut plot = Plot::new(
+        format!("Elastic capsule vs Ramanujan & Pozrikidis 1998 ({tier})"),
+        "kt",
+        "D_xy",
+    );
     let mut rows = Vec::new();
     for ca in [0.025, 0.05, 0.1, 0.2] {
         let (_, samples) = run_scene(&scene(ca, radius, level, tau, kt), 0.05);
@@ -30,12 +34,19 @@ fn compare(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<(f64, 
         let end = run.last().unwrap().0;
         let d_end = run.last().unwrap().1;
         let d_ref = interp(&reference, end);
-        let max_diff = reference.iter().filter(|(t, _)| *t <= end).map(|(t, d)| (interp(&run, *t) - d).abs()).fold(0.0, f64::max);
+        let max_diff = reference
+            .iter()
+            .filter(|(t, _)| *t <= end)
+            .map(|(t, d)| (interp(&run, *t) - d).abs())
+            .fold(0.0, f64::max);
         eprintln!("{tier} Ca {ca}: D(kt={end:.2}) = {d_end:.4}, R&P {d_ref:.4}, max curve diff {max_diff:.4}");
-        plot = plot.with(Series::line(format!("this code, Ca = {ca}"), run)).with(Series::points(format!("R&P 1998, Ca = {ca}"), reference));
+        plot = plot
+            .with(Series::line(format!("this code, Ca = {ca}"), run))
+            .with(Series::points(format!("R&P 1998, Ca = {ca}"), reference));
         rows.push((ca, d_end, d_ref, max_diff));
     }
-    plot.write_svg(&out_dir("capsule_elastic").join(format!("d_xy_{tier}.svg"))).unwrap();
+    plot.write_svg(&out_dir("capsule_elastic").join(format!("d_xy_{tier}.svg")))
+        .unwrap();
     rows
 }
 
@@ -44,12 +55,20 @@ fn elastic_capsule_quick() {
     let rows = compare(6.0, 3, 1.5, 4.0, "quick");
     for &(ca, d, d_ref, max_diff) in &rows {
         let rel = (d - d_ref) / d_ref;
-        assert!((BIAS_LO..BIAS_HI).contains(&rel), "Ca {ca}: D {d:.4} vs R&P {d_ref:.4} (relative {rel:+.3})");
-        assert!(max_diff < MAX_CURVE_DIFF, "Ca {ca}: curve differs by {max_diff:.4}");
+        assert!(
+            (BIAS_LO..BIAS_HI).contains(&rel),
+            "Ca {ca}: D {d:.4} vs R&P {d_ref:.4} (relative {rel:+.3})"
+        );
+        assert!(
+            max_diff < MAX_CURVE_DIFF,
+            "Ca {ca}: curve differs by {max_diff:.4}"
+        );
     }
     insta::assert_json_snapshot!(
         "capsule_elastic_quick",
-        rows.iter().map(|r| serde_json::json!({"Ca": r.0, "D_end": sig(r.1, 3), "D_rp1998": sig(r.2, 3)})).collect::<Vec<_>>()
+        rows.iter()
+            .map(|r| serde_json::json!({"Ca": r.0, "D_end": sig(r.1, 3), "D_rp1998": sig(r.2, 3)}))
+            .collect::<Vec<_>>()
     );
 }
 
@@ -67,6 +86,9 @@ const MAX_CURVE_DIFF: f64 = 0.03;
 fn elastic_capsule_full() {
     let rows = compare(12.5, 4, 1.0, 10.0, "full");
     for &(ca, d, d_ref, _) in &rows {
-        assert!((d - d_ref).abs() <= 0.01, "Ca {ca}: D {d:.4} vs R&P {d_ref:.4}");
+        assert!(
+            (d - d_ref).abs() <= 0.01,
+            "Ca {ca}: D {d:.4} vs R&P {d_ref:.4}"
+        );
     }
 }

@@ -3,6 +3,9 @@
 //! --ignored`). Each writes its plots to `target/verification/<case>/` and snapshots its key
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
+mod capsule_common;
+mod capsule_elastic;
+mod capsule_protocol;
 mod common;
 mod helfrich;
 mod ibm_identities;
@@ -17,5 +20,3 @@ mod membrane_geometry;
 mod membrane_invariants;
 mod membrane_stretch;
 mod sls;
-mod capsule_common;
-mod capsule_elastic;

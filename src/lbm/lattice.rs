@@ -296,11 +296,12 @@ pub fn population_stride(d: Dims) -> usize {
 struct Pops {
     data: Vec<Real>,
     off: usize,
+    len: usize,
 }
 
 impl Pops {
-    /// `off` must be a multiple of 8 values; the data start is moved to a 64-byte boundary
-    /// (the sweep's streaming stores write whole aligned lines).
+    /// `len` values starting `off` values (plus up to 7 to reach a 64-byte boundary: vector
+    /// loads of a row then never straddle more lines than needed) into the allocation.
     fn new(len: usize, off: usize) -> Self {
         let data = alloc_array(len + off + 8);
         let mis = (data.as_ptr() as usize % 64) / std::mem::size_of::<Real>();
@@ -308,13 +309,14 @@ impl Pops {
         Pops {
             data,
             off: off + align,
+            len,
         }
     }
     fn get(&self) -> &[Real] {
-        &self.data[self.off..]
+        &self.data[self.off..self.off + self.len]
     }
     fn get_mut(&mut self) -> &mut [Real] {
-        &mut self.data[self.off..]
+        &mut self.data[self.off..self.off + self.len]
     }
 }
 
