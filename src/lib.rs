@@ -23,6 +23,7 @@ pub mod ibm;
 pub mod lbm;
 pub mod membrane;
 pub mod report;
+pub mod run;
 pub mod scene;
 pub mod sim;
 pub mod units;

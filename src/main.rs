@@ -5,6 +5,9 @@
 use capsule_lbm::lbm::analytic::{node_y, poiseuille, poiseuille_slip_claimed};
 use capsule_lbm::lbm::{viscosity_of_rate, Boundary, Dims, Forcing, Lattice, LatticeParams};
 use capsule_lbm::report::plot::{Plot, Series};
+use capsule_lbm::run::{self, RunOptions};
+use capsule_lbm::scene::Scene;
+use capsule_lbm::sim::Simulation;
 use clap::{Parser, Subcommand};
 use std::path::PathBuf;
 use std::time::Instant;
@@ -22,6 +25,33 @@ struct Cli {
 
 #[derive(Subcommand)]
 enum Cmd {
+    /// Runs a scene: shear, then recovery; writes the time series, checkpoints, summary and
+    /// the D_xy(kt) plot into the output folder (which must not hold a finished run).
+    Run {
+        /// Scene file (TOML).
+        scene: PathBuf,
+        /// Output folder.
+        #[arg(long)]
+        out: PathBuf,
+        /// No progress output.
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Continues an interrupted run from its last checkpoint.
+    Resume {
+        /// The run's output folder.
+        dir: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
+    /// Validates a scene and prints the derived lattice parameters and the cost of the run.
+    Check {
+        /// Scene file (TOML; see `capsule_lbm::scene` for every key).
+        scene: PathBuf,
+        /// Coupled steps timed to estimate the wall time (0: no timing).
+        #[arg(long, default_value_t = 10)]
+        time_steps: u64,
+    },
     /// Lattice-only demo: plane Poiseuille flow between resting walls, against the exact
     /// parabola with the scheme's slip constant.
     Poiseuille {
@@ -43,6 +73,15 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
+        Cmd::Check { scene, time_steps } => check(&scene, time_steps),
+        Cmd::Run { scene, out, quiet } => read_scene(&scene).and_then(|s| {
+            let opts = RunOptions { quiet, ..Default::default() };
+            run::run(&s, &out, &opts).map(|plot| println!("plot: {}", plot.display())).map_err(|e| e.to_string())
+        }),
+        Cmd::Resume { dir, quiet } => {
+            let opts = RunOptions { quiet, ..Default::default() };
+            run::resume(&dir, &opts).map(|plot| println!("plot: {}", plot.display())).map_err(|e| e.to_string())
+        }
         Cmd::Poiseuille {
             out,
             width,
@@ -54,6 +93,60 @@ fn main() {
         eprintln!("error: {e}");
         std::process::exit(1);
     }
+}
+
+fn read_scene(path: &std::path::Path) -> Result<Scene, String> {
+    let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
+    let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
+    scene.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+    Ok(scene)
+}
+
+fn check(path: &std::path::Path, time_steps: u64) -> Result<(), String> {
+    let scene = read_scene(path)?;
+    let mut sim = Simulation::new(&scene).map_err(|e| format!("{}: {e}", path.display()))?;
+    let u = sim.units.clone();
+    let cells = (u.nx * u.ny * u.nz) as f64;
+    let steps = sim.total_steps();
+    println!("scene {}: valid", path.display());
+    println!("lattice            {} x {} x {} = {:.3e} cells", u.nx, u.ny, u.nz, cells);
+    println!("capsule            a = {} nodes, {} triangles", u.a, sim.capsule.membrane.reference().n_triangles());
+    println!("tau outer / inner  {:.6} / {:.6}   (nu {:.6} / {:.6})", u.tau_outer, u.tau_inner, u.nu_outer, u.nu_inner);
+    println!("shear rate k       {:.6e} per step; wall speed {:.6e} (Mach {:.4})", u.k, u.wall_speed, u.wall_mach);
+    println!("E_s                {:.6e}   (G_s = E_s/3 = {:.6e})", u.e_s, u.e_s / 3.0);
+    println!("E_B                {:.6e}", u.e_b);
+    println!("mu_s               {:.6e}", u.mu_s);
+    match (u.e_m, u.tau1) {
+        (Some(e_m), Some(t1)) => println!("E_m, tau_1         {e_m:.6e}, {t1:.3} steps (tau_1 = mu_s/E_m)"),
+        _ if scene.physics.eta > 0.0 => println!("membrane viscosity Kelvin-Voigt (G = inf)"),
+        _ => println!("membrane viscosity none (eta = 0: no history kept)"),
+    }
+    println!("c0                 {:.6e} per node", u.c0);
+    println!("steps              {} shear + {} recovery = {}", u.steps_shear, u.steps_recovery, steps);
+    println!("cell updates       {:.3e}", cells * steps as f64);
+    println!("models             viscosity field: {}, SLS history: {}, bending: {}",
+        if scene.physics.v != 1.0 { "yes" } else { "no (V = 1)" },
+        if sim.capsule.membrane.law().has_history() { "yes" } else { "no" },
+        if sim.capsule.membrane.bending().is_some() { "yes" } else { "no (Eb = 0)" });
+    if time_steps > 0 {
+        // Warm-up: the first steps fault in the second population array and the force field.
+        for _ in 0..3.min(steps) {
+            sim.advance().map_err(|e| e.to_string())?;
+        }
+        let t0 = Instant::now();
+        for _ in 0..time_steps.min(steps) {
+            sim.advance().map_err(|e| e.to_string())?;
+        }
+        let per = t0.elapsed().as_secs_f64() / time_steps.min(steps).max(1) as f64;
+        println!(
+            "measured           {:.2} ms per coupled step ({:.1} MLUPS, {} threads): run ~ {:.1} min",
+            per * 1e3,
+            cells / per / 1e6,
+            rayon::current_num_threads(),
+            per * steps as f64 / 60.0
+        );
+    }
+    Ok(())
 }
 
 fn poiseuille_demo(out: PathBuf, width: usize, tau: f64, forcing: &str) -> Result<(), String> {

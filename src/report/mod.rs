@@ -1,3 +1,4 @@
 //! Plots and tables: a leaf. No physics module imports this one.
 
 pub mod plot;
+pub mod reference;
