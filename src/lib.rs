@@ -19,6 +19,7 @@
 //! Each physics module knows its own physics only; I/O and plots ([`report`]) are leaves.
 
 pub mod ibm;
+pub mod io;
 pub mod lbm;
 pub mod membrane;
 pub mod report;

@@ -1,0 +1,850 @@
+//! XML VTK writers: PolyData (`.vtp`) for the membrane, ImageData (`.vti`) for the lattice,
+//! and a `.pvd` collection ParaView opens as a time series.
+//!
+//! Binary arrays are written inline as VTK does without a compressor: one base64 stream of a
+//! `UInt64` byte count (`header_type="UInt64"`) followed by the little-endian values. ASCII
+//! ([`Encoding::Ascii`]) is for small files read by eye. Legacy `.vtk` is not written: inside a
+//! `.pvd` it loads with zero points in ParaView 5.11 (shared/FACTS.md). Every file is written
+//! through [`super::atomic_write_with`], streaming, so a lattice array is never copied whole.
+
+use nalgebra::{Point3, Vector3};
+use std::borrow::Cow;
+use std::io::Write;
+use std::path::{Path, PathBuf};
+
+/// How arrays are stored in the XML.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub enum Encoding {
+    /// Inline base64 with a `UInt64` byte-count header (compact, exact).
+    #[default]
+    Binary,
+    /// Whitespace-separated text, shortest round-trip `{:e}` floats.
+    Ascii,
+}
+
+/// Anything with three coordinates.
+pub trait AsXyz {
+    fn xyz(&self) -> [f64; 3];
+}
+impl AsXyz for [f64; 3] {
+    fn xyz(&self) -> [f64; 3] {
+        *self
+    }
+}
+impl AsXyz for Vector3<f64> {
+    fn xyz(&self) -> [f64; 3] {
+        [self.x, self.y, self.z]
+    }
+}
+impl AsXyz for Point3<f64> {
+    fn xyz(&self) -> [f64; 3] {
+        [self.x, self.y, self.z]
+    }
+}
+
+/// One point-data array: `values.len() == n_points * components`, components interleaved
+/// (`x0 y0 z0 x1 ...` for vectors). Borrows when it can.
+#[derive(Debug, Clone)]
+pub struct DataArray<'a> {
+    pub name: String,
+    pub components: usize,
+    pub values: Cow<'a, [f64]>,
+}
+
+impl<'a> DataArray<'a> {
+    pub fn new(
+        name: impl Into<String>,
+        components: usize,
+        values: impl Into<Cow<'a, [f64]>>,
+    ) -> Self {
+        DataArray {
+            name: name.into(),
+            components,
+            values: values.into(),
+        }
+    }
+    /// One value per point.
+    pub fn scalars(name: impl Into<String>, values: &'a [f64]) -> Self {
+        Self::new(name, 1, values)
+    }
+    /// Three values per point, borrowed.
+    pub fn vectors(name: impl Into<String>, values: &'a [[f64; 3]]) -> Self {
+        Self::new(name, 3, values.as_flattened())
+    }
+    /// Three values per point from `Vector3`s or the like (copied once).
+    pub fn vectors_from<P: AsXyz>(name: impl Into<String>, values: &[P]) -> DataArray<'static> {
+        let flat: Vec<f64> = values.iter().flat_map(|v| v.xyz()).collect();
+        DataArray::new(name, 3, flat)
+    }
+}
+
+#[derive(Debug, thiserror::Error)]
+pub enum VtkError {
+    #[error("VTK file {}: {source}", path.display())]
+    Io {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
+    #[error("VTK file {}: array {array:?} has {found} values, expected {expected} (points x components)", path.display())]
+    Shape {
+        path: PathBuf,
+        array: String,
+        expected: usize,
+        found: usize,
+    },
+    #[error("VTK file {}: triangle {triangle} refers to point {vertex}, but there are {n_points} points", path.display())]
+    BadTriangle {
+        path: PathBuf,
+        triangle: usize,
+        vertex: u32,
+        n_points: usize,
+    },
+    #[error("VTK file {}: {detail}", path.display())]
+    BadGrid { path: PathBuf, detail: String },
+    #[error("collection {} cannot be read: {detail}", path.display())]
+    BadPvd { path: PathBuf, detail: String },
+}
+
+/// Writes a triangulated surface with per-point data, binary encoding.
+pub fn write_vtp<P: AsXyz>(
+    path: &Path,
+    points: &[P],
+    triangles: &[[u32; 3]],
+    point_data: &[DataArray],
+) -> Result<(), VtkError> {
+    write_vtp_with(path, points, triangles, point_data, Encoding::Binary)
+}
+
+/// [`write_vtp`] with a chosen encoding.
+pub fn write_vtp_with<P: AsXyz>(
+    path: &Path,
+    points: &[P],
+    triangles: &[[u32; 3]],
+    point_data: &[DataArray],
+    encoding: Encoding,
+) -> Result<(), VtkError> {
+    let n = points.len();
+    check_arrays(path, n, point_data)?;
+    for (t, tri) in triangles.iter().enumerate() {
+        if let Some(&v) = tri.iter().find(|&&v| v as usize >= n) {
+            return Err(VtkError::BadTriangle {
+                path: path.to_owned(),
+                triangle: t,
+                vertex: v,
+                n_points: n,
+            });
+        }
+    }
+    super::atomic_write_with(path, |w| {
+        write!(w, "<?xml version=\"1.0\"?>\n{}\n", vtkfile_open("PolyData"))?;
+        writeln!(w, "  <PolyData>")?;
+        writeln!(
+            w,
+            "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
+            triangles.len()
+        )?;
+        write_point_data(w, point_data, encoding)?;
+        writeln!(w, "      <Points>")?;
+        let xyz = points.iter().flat_map(|p| p.xyz());
+        write_array(w, None, 3, 3 * n, xyz, encoding)?;
+        writeln!(w, "      </Points>")?;
+        writeln!(w, "      <Polys>")?;
+        let conn = triangles.iter().flatten().map(|&v| i64::from(v));
+        write_array(w, Some("connectivity"), 1, 3 * triangles.len(), conn, encoding)?;
+        let offsets = (1..=triangles.len() as i64).map(|k| 3 * k);
+        write_array(w, Some("offsets"), 1, triangles.len(), offsets, encoding)?;
+        writeln!(w, "      </Polys>")?;
+        writeln!(w, "    </Piece>\n  </PolyData>\n</VTKFile>")
+    })
+    .map_err(|source| VtkError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+/// Writes a uniform grid of `dims` points (x fastest: value index `i + nx*(j + ny*k)`), binary.
+pub fn write_vti(
+    path: &Path,
+    dims: [usize; 3],
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    point_data: &[DataArray],
+) -> Result<(), VtkError> {
+    write_vti_with(path, dims, origin, spacing, point_data, Encoding::Binary)
+}
+
+/// [`write_vti`] with a chosen encoding.
+pub fn write_vti_with(
+    path: &Path,
+    dims: [usize; 3],
+    origin: [f64; 3],
+    spacing: [f64; 3],
+    point_data: &[DataArray],
+    encoding: Encoding,
+) -> Result<(), VtkError> {
+    if dims.contains(&0) {
+        return Err(VtkError::BadGrid {
+            path: path.to_owned(),
+            detail: format!("grid dimensions {dims:?} must all be at least 1"),
+        });
+    }
+    let n = dims
+        .iter()
+        .try_fold(1usize, |acc, &d| acc.checked_mul(d))
+        .ok_or_else(|| VtkError::BadGrid {
+            path: path.to_owned(),
+            detail: format!("grid dimensions {dims:?} overflow"),
+        })?;
+    check_arrays(path, n, point_data)?;
+    let extent = format!("0 {} 0 {} 0 {}", dims[0] - 1, dims[1] - 1, dims[2] - 1);
+    let triple = |v: [f64; 3]| format!("{:e} {:e} {:e}", v[0], v[1], v[2]);
+    super::atomic_write_with(path, |w| {
+        write!(
+            w,
+            "<?xml version=\"1.0\"?>\n{}\n",
+            vtkfile_open("ImageData")
+        )?;
+        writeln!(
+            w,
+            "  <ImageData WholeExtent=\"{extent}\" Origin=\"{}\" Spacing=\"{}\">",
+            triple(origin),
+            triple(spacing)
+        )?;
+        writeln!(w, "    <Piece Extent=\"{extent}\">")?;
+        write_point_data(w, point_data, encoding)?;
+        writeln!(w, "      <CellData>\n      </CellData>")?;
+        writeln!(w, "    </Piece>\n  </ImageData>\n</VTKFile>")
+    })
+    .map_err(|source| VtkError::Io {
+        path: path.to_owned(),
+        source,
+    })
+}
+
+fn vtkfile_open(kind: &str) -> String {
+    format!("<VTKFile type=\"{kind}\" version=\"1.0\" byte_order=\"LittleEndian\" header_type=\"UInt64\">")
+}
+
+fn check_arrays(path: &Path, n_points: usize, arrays: &[DataArray]) -> Result<(), VtkError> {
+    for a in arrays {
+        let expected = n_points * a.components;
+        if a.components == 0 || a.values.len() != expected {
+            return Err(VtkError::Shape {
+                path: path.to_owned(),
+                array: a.name.clone(),
+                expected,
+                found: a.values.len(),
+            });
+        }
+    }
+    Ok(())
+}
+
+fn write_point_data(w: &mut dyn Write, arrays: &[DataArray], enc: Encoding) -> std::io::Result<()> {
+    writeln!(w, "      <PointData>")?;
+    for a in arrays {
+        let values = a.values.iter().copied();
+        write_array(w, Some(&a.name), a.components, a.values.len(), values, enc)?;
+    }
+    writeln!(w, "      </PointData>")
+}
+
+/// A value VTK stores in 8 bytes.
+trait Word: Copy {
+    const VTK_TYPE: &'static str;
+    fn le_bytes(self) -> [u8; 8];
+    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()>;
+}
+impl Word for f64 {
+    const VTK_TYPE: &'static str = "Float64";
+    fn le_bytes(self) -> [u8; 8] {
+        self.to_le_bytes()
+    }
+    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()> {
+        write!(w, "{self:e}")
+    }
+}
+impl Word for i64 {
+    const VTK_TYPE: &'static str = "Int64";
+    fn le_bytes(self) -> [u8; 8] {
+        self.to_le_bytes()
+    }
+    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()> {
+        write!(w, "{self}")
+    }
+}
+
+fn write_array<T: Word>(
+    w: &mut dyn Write,
+    name: Option<&str>,
+    components: usize,
+    len: usize,
+    values: impl Iterator<Item = T>,
+    enc: Encoding,
+) -> std::io::Result<()> {
+    write!(w, "        <DataArray type=\"{}\"", T::VTK_TYPE)?;
+    if let Some(name) = name {
+        write!(w, " Name=\"{}\"", xml_escape(name))?;
+    }
+    if components != 1 {
+        write!(w, " NumberOfComponents=\"{components}\"")?;
+    }
+    match enc {
+        Encoding::Binary => {
+            write!(w, " format=\"binary\">\n          ")?;
+            let mut b64 = base64::Writer::new(w);
+            b64.push(&((len * 8) as u64).to_le_bytes())?;
+            for v in values {
+                b64.push(&v.le_bytes())?;
+            }
+            b64.finish()?;
+        }
+        Encoding::Ascii => {
+            write!(w, " format=\"ascii\">\n          ")?;
+            for (i, v) in values.enumerate() {
+                if i > 0 {
+                    w.write_all(if i % 6 == 0 { b"\n          " } else { b" " })?;
+                }
+                v.ascii(w)?;
+            }
+        }
+    }
+    writeln!(w, "\n        </DataArray>")
+}
+
+fn xml_escape(s: &str) -> Cow<'_, str> {
+    if !s.contains(['&', '<', '>', '"', '\'']) {
+        return Cow::Borrowed(s);
+    }
+    let mut out = String::with_capacity(s.len() + 8);
+    for c in s.chars() {
+        match c {
+            '&' => out.push_str("&amp;"),
+            '<' => out.push_str("&lt;"),
+            '>' => out.push_str("&gt;"),
+            '"' => out.push_str("&quot;"),
+            '\'' => out.push_str("&apos;"),
+            c => out.push(c),
+        }
+    }
+    Cow::Owned(out)
+}
+
+fn xml_unescape(s: &str) -> String {
+    s.replace("&lt;", "<")
+        .replace("&gt;", ">")
+        .replace("&quot;", "\"")
+        .replace("&apos;", "'")
+        .replace("&amp;", "&")
+}
+
+/// The value of attribute `name` inside one tag's text, unescaped.
+fn attribute(tag: &str, name: &str) -> Option<String> {
+    let mut rest = tag;
+    let key = format!("{name}=\"");
+    while let Some(i) = rest.find(&key) {
+        let before = rest[..i].chars().next_back();
+        let after = &rest[i + key.len()..];
+        if before.is_some_and(char::is_whitespace) {
+            return after.find('"').map(|end| xml_unescape(&after[..end]));
+        }
+        rest = after;
+    }
+    None
+}
+
+/// A standard RFC 4648 base64 encoder that streams: VTK's binary arrays can be large.
+mod base64 {
+    use std::io::Write;
+
+    const ALPHABET: &[u8; 64] = b"ABCDEFGHIJKLMNOPQRSTUVWXYZabcdefghijklmnopqrstuvwxyz0123456789+/";
+
+    pub(super) struct Writer<'w> {
+        out: &'w mut dyn Write,
+        carry: [u8; 3],
+        n: usize,
+        buf: Vec<u8>,
+    }
+
+    impl<'w> Writer<'w> {
+        pub(super) fn new(out: &'w mut dyn Write) -> Self {
+            Writer {
+                out,
+                carry: [0; 3],
+                n: 0,
+                buf: Vec::with_capacity(1 << 16),
+            }
+        }
+
+        pub(super) fn push(&mut self, bytes: &[u8]) -> std::io::Result<()> {
+            for &b in bytes {
+                self.carry[self.n] = b;
+                self.n += 1;
+                if self.n == 3 {
+                    self.emit(3);
+                    self.n = 0;
+                    if self.buf.len() >= (1 << 16) - 4 {
+                        self.out.write_all(&self.buf)?;
+                        self.buf.clear();
+                    }
+                }
+            }
+            Ok(())
+        }
+
+        /// Encodes `carry[..n]` as 4 characters, `=`-padded when `n < 3`.
+        fn emit(&mut self, n: usize) {
+            let c = self.carry;
+            let v = (u32::from(c[0]) << 16) | (u32::from(c[1]) << 8) | u32::from(c[2]);
+            for k in 0..4 {
+                let ch = if k <= n {
+                    ALPHABET[((v >> (18 - 6 * k)) & 63) as usize]
+                } else {
+                    b'='
+                };
+                self.buf.push(ch);
+            }
+        }
+
+        pub(super) fn finish(mut self) -> std::io::Result<()> {
+            if self.n > 0 {
+                self.carry[self.n..].fill(0);
+                self.emit(self.n);
+            }
+            self.out.write_all(&self.buf)
+        }
+    }
+
+    #[cfg(test)]
+    pub(super) fn decode(s: &str) -> Vec<u8> {
+        let val = |c: u8| ALPHABET.iter().position(|&a| a == c).expect("base64 char") as u32;
+        let s: Vec<u8> = s.bytes().filter(|c| !c.is_ascii_whitespace()).collect();
+        let mut out = Vec::new();
+        for q in s.chunks(4) {
+            let pad = q.iter().filter(|&&c| c == b'=').count();
+            let v = q.iter().fold(0u32, |acc, &c| {
+                (acc << 6) | if c == b'=' { 0 } else { val(c) }
+            });
+            out.extend_from_slice(&v.to_be_bytes()[1..4 - pad]);
+        }
+        out
+    }
+}
+
+/// One entry of a `.pvd` collection.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PvdEntry {
+    pub time: f64,
+    /// Path of the dataset relative to the `.pvd`'s folder.
+    pub file: String,
+}
+
+/// A `.pvd` time-series collection, rewritten atomically on every change so an interrupted
+/// run always leaves a valid file listing every dataset written so far.
+#[derive(Debug, Clone)]
+pub struct Pvd {
+    path: PathBuf,
+    entries: Vec<PvdEntry>,
+}
+
+impl Pvd {
+    /// An empty collection at `path` (nothing is written until [`Pvd::write`] or [`Pvd::add`]).
+    pub fn new(path: impl Into<PathBuf>) -> Self {
+        Pvd {
+            path: path.into(),
+            entries: Vec::new(),
+        }
+    }
+
+    /// Reopens a collection written by [`Pvd::write`], e.g. on resume.
+    pub fn load(path: impl Into<PathBuf>) -> Result<Self, VtkError> {
+        let path = path.into();
+        let text = std::fs::read_to_string(&path).map_err(|source| VtkError::Io {
+            path: path.clone(),
+            source,
+        })?;
+        let bad = |detail: String| VtkError::BadPvd {
+            path: path.clone(),
+            detail,
+        };
+        if !text.contains("type=\"Collection\"") {
+            return Err(bad("not a VTK Collection file".into()));
+        }
+        let mut entries = Vec::new();
+        for (k, chunk) in text.split("<DataSet").skip(1).enumerate() {
+            let tag = chunk.split('>').next().unwrap_or("");
+            let tag = format!(" {tag}");
+            let time = attribute(&tag, "timestep")
+                .ok_or_else(|| bad(format!("DataSet {k} has no timestep")))?;
+            let time: f64 = time
+                .trim()
+                .parse()
+                .map_err(|_| bad(format!("DataSet {k} has timestep {time:?}, not a number")))?;
+            let file =
+                attribute(&tag, "file").ok_or_else(|| bad(format!("DataSet {k} has no file")))?;
+            entries.push(PvdEntry { time, file });
+        }
+        Ok(Pvd { path, entries })
+    }
+
+    pub fn path(&self) -> &Path {
+        &self.path
+    }
+
+    pub fn entries(&self) -> &[PvdEntry] {
+        &self.entries
+    }
+
+    /// Appends a dataset at `time` and rewrites the collection.
+    pub fn add(&mut self, time: f64, relative_file: &str) -> Result<(), VtkError> {
+        self.entries.push(PvdEntry {
+            time,
+            file: relative_file.to_owned(),
+        });
+        self.write()
+    }
+
+    /// Drops every entry later than `time` (a restored checkpoint's time) and rewrites.
+    pub fn truncate_after(&mut self, time: f64) -> Result<(), VtkError> {
+        self.entries.retain(|e| e.time <= time);
+        self.write()
+    }
+
+    /// Writes the collection atomically.
+    pub fn write(&self) -> Result<(), VtkError> {
+        let mut s = String::from(
+            "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
+        );
+        for e in &self.entries {
+            // `{:e}` is the shortest string that parses back to the same f64.
+            s.push_str(&format!(
+                "    <DataSet timestep=\"{:e}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
+                e.time,
+                xml_escape(&e.file)
+            ));
+        }
+        s.push_str("  </Collection>\n</VTKFile>\n");
+        super::atomic_write(&self.path, s.as_bytes()).map_err(|source| VtkError::Io {
+            path: self.path.clone(),
+            source,
+        })
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::io::testutil::scratch;
+
+    /// One `<DataArray ...>body</DataArray>` found by a plain text scan.
+    struct Parsed {
+        attrs: String,
+        body: String,
+    }
+
+    fn arrays(xml: &str) -> Vec<Parsed> {
+        xml.split("<DataArray")
+            .skip(1)
+            .map(|chunk| {
+                let (attrs, rest) = chunk.split_once('>').unwrap();
+                let body = rest.split("</DataArray>").next().unwrap();
+                Parsed {
+                    attrs: format!(" {attrs}"),
+                    body: body.trim().to_owned(),
+                }
+            })
+            .collect()
+    }
+
+    /// Decodes a binary array: checks the UInt64 header against the payload, returns words.
+    fn binary_words(a: &Parsed) -> Vec<[u8; 8]> {
+        assert_eq!(attribute(&a.attrs, "format").as_deref(), Some("binary"));
+        let bytes = base64::decode(&a.body);
+        let n = u64::from_le_bytes(bytes[..8].try_into().unwrap()) as usize;
+        assert_eq!(n, bytes.len() - 8, "header byte count");
+        bytes[8..]
+            .chunks(8)
+            .map(|c| c.try_into().unwrap())
+            .collect()
+    }
+
+    fn f64s(a: &Parsed) -> Vec<f64> {
+        binary_words(a)
+            .into_iter()
+            .map(f64::from_le_bytes)
+            .collect()
+    }
+
+    fn i64s(a: &Parsed) -> Vec<i64> {
+        binary_words(a)
+            .into_iter()
+            .map(i64::from_le_bytes)
+            .collect()
+    }
+
+    fn tetra() -> (Vec<Vector3<f64>>, Vec<[u32; 3]>) {
+        let p = vec![
+            Vector3::new(0.0, 0.0, 0.0),
+            Vector3::new(1.0, 0.0, 0.0),
+            Vector3::new(0.0, 1.0, 0.0),
+            Vector3::new(0.0, 0.0, -1.5e-7),
+        ];
+        (p, vec![[0, 2, 1], [0, 1, 3], [1, 2, 3], [0, 3, 2]])
+    }
+
+    #[test]
+    fn base64_matches_rfc4648_vectors() {
+        let enc = |s: &[u8]| {
+            let mut out = Vec::new();
+            let mut w = base64::Writer::new(&mut out);
+            // Split pushes exercise the carry between calls.
+            for b in s.chunks(2) {
+                w.push(b).unwrap();
+            }
+            w.finish().unwrap();
+            String::from_utf8(out).unwrap()
+        };
+        for (plain, coded) in [
+            ("", ""),
+            ("f", "Zg=="),
+            ("fo", "Zm8="),
+            ("foo", "Zm9v"),
+            ("foob", "Zm9vYg=="),
+            ("fooba", "Zm9vYmE="),
+            ("foobar", "Zm9vYmFy"),
+        ] {
+            assert_eq!(enc(plain.as_bytes()), coded);
+            assert_eq!(base64::decode(coded), plain.as_bytes());
+        }
+        let long: Vec<u8> = (0..200_000u32).map(|i| (i * 7 % 251) as u8).collect();
+        assert_eq!(base64::decode(&enc(&long)), long);
+    }
+
+    #[test]
+    fn vtp_binary_round_trip() {
+        let dir = scratch("vtp");
+        let p = dir.join("capsule.vtp");
+        let (pts, tris) = tetra();
+        let force: Vec<[f64; 3]> = (0..4)
+            .map(|i| [i as f64, -0.0, f64::from_bits(1)])
+            .collect();
+        let energy = [0.5, 1.5, 2.5, f64::NAN];
+        let data = [
+            DataArray::vectors("force", &force),
+            DataArray::scalars("energy <J>", &energy),
+            DataArray::vectors_from("position", &pts),
+        ];
+        write_vtp(&p, &pts, &tris, &data).unwrap();
+        let xml = std::fs::read_to_string(&p).unwrap();
+        assert!(xml.contains("header_type=\"UInt64\"") && xml.contains("type=\"PolyData\""));
+        assert!(xml.contains("NumberOfPoints=\"4\"") && xml.contains("NumberOfPolys=\"4\""));
+        let a = arrays(&xml);
+        assert_eq!(a.len(), 6);
+        assert_eq!(attribute(&a[0].attrs, "Name").as_deref(), Some("force"));
+        assert_eq!(
+            attribute(&a[0].attrs, "NumberOfComponents").as_deref(),
+            Some("3")
+        );
+        let bits = |v: &[f64]| v.iter().map(|x| x.to_bits()).collect::<Vec<_>>();
+        assert_eq!(bits(&f64s(&a[0])), bits(force.as_flattened()));
+        assert_eq!(
+            attribute(&a[1].attrs, "Name").as_deref(),
+            Some("energy <J>")
+        );
+        assert_eq!(bits(&f64s(&a[1])), bits(&energy));
+        let flat: Vec<f64> = pts.iter().flat_map(AsXyz::xyz).collect();
+        assert_eq!(f64s(&a[2]), flat);
+        assert_eq!(attribute(&a[3].attrs, "type").as_deref(), Some("Float64"));
+        assert_eq!(f64s(&a[3]), flat, "points");
+        assert_eq!(
+            attribute(&a[4].attrs, "Name").as_deref(),
+            Some("connectivity")
+        );
+        let conn: Vec<i64> = tris.iter().flatten().map(|&v| v as i64).collect();
+        assert_eq!(i64s(&a[4]), conn);
+        assert_eq!(i64s(&a[5]), vec![3, 6, 9, 12]);
+    }
+
+    #[test]
+    fn vtp_ascii_round_trip() {
+        let dir = scratch("vtp-ascii");
+        let p = dir.join("c.vtp");
+        let (pts, tris) = tetra();
+        let e = [0.1, 0.2, 0.3, 1e-300];
+        write_vtp_with(
+            &p,
+            &pts,
+            &tris,
+            &[DataArray::scalars("e", &e)],
+            Encoding::Ascii,
+        )
+        .unwrap();
+        let xml = std::fs::read_to_string(&p).unwrap();
+        let a = arrays(&xml);
+        assert_eq!(attribute(&a[0].attrs, "format").as_deref(), Some("ascii"));
+        let parsed: Vec<f64> = a[0]
+            .body
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        assert_eq!(parsed, e);
+        let conn: Vec<i64> = a[2]
+            .body
+            .split_whitespace()
+            .map(|t| t.parse().unwrap())
+            .collect();
+        assert_eq!(conn.len(), 12);
+    }
+
+    #[test]
+    fn vti_layout_and_values() {
+        let dir = scratch("vti");
+        let p = dir.join("lattice.vti");
+        let dims = [3, 2, 4];
+        let n = 24;
+        // x fastest: value = i + 10 j + 100 k identifies the node.
+        let rho: Vec<f64> = (0..n)
+            .map(|m| (m % 3 + 10 * (m / 3 % 2) + 100 * (m / 6)) as f64)
+            .collect();
+        let u: Vec<f64> = (0..3 * n).map(|m| m as f64 * 0.25).collect();
+        let data = [
+            DataArray::scalars("rho", &rho),
+            DataArray::new("u", 3, &u[..]),
+        ];
+        write_vti(&p, dims, [0.5, 0.0, -1.0], [1.0, 1.0, 0.5], &data).unwrap();
+        let xml = std::fs::read_to_string(&p).unwrap();
+        assert!(xml.contains("WholeExtent=\"0 2 0 1 0 3\""), "{xml}");
+        assert!(
+            xml.contains("Origin=\"5e-1 0e0 -1e0\"") && xml.contains("Spacing=\"1e0 1e0 5e-1\"")
+        );
+        let a = arrays(&xml);
+        assert_eq!(f64s(&a[0]), rho);
+        assert_eq!(f64s(&a[0])[1 + 3 * 1 + 6 * 2], 1.0 + 10.0 + 200.0);
+        assert_eq!(f64s(&a[1]), u);
+    }
+
+    #[test]
+    fn shape_and_index_errors_name_file_and_array() {
+        let dir = scratch("vtk-errors");
+        let p = dir.join("bad.vtp");
+        let (pts, tris) = tetra();
+        let short = [1.0, 2.0];
+        let err = write_vtp(&p, &pts, &tris, &[DataArray::scalars("kappa", &short)]).unwrap_err();
+        let msg = err.to_string();
+        assert!(
+            msg.contains("bad.vtp") && msg.contains("kappa") && msg.contains('4'),
+            "{msg}"
+        );
+        let err = write_vtp(&p, &pts, &[[0, 1, 4]], &[]).unwrap_err();
+        assert!(
+            matches!(err, VtkError::BadTriangle { vertex: 4, .. }),
+            "{err}"
+        );
+        let err = write_vti(&dir.join("g.vti"), [2, 0, 2], [0.0; 3], [1.0; 3], &[]).unwrap_err();
+        assert!(matches!(err, VtkError::BadGrid { .. }), "{err}");
+        assert!(!p.exists(), "nothing written on a refused call");
+    }
+
+    #[test]
+    fn pvd_add_load_truncate() {
+        let dir = scratch("pvd");
+        let p = dir.join("capsule.pvd");
+        let mut pvd = Pvd::new(&p);
+        pvd.write().unwrap();
+        assert!(Pvd::load(&p).unwrap().entries().is_empty());
+        let times = [0.0, 0.1, 0.2, 0.30000000000000004, 1e-9];
+        for (k, &t) in times.iter().enumerate() {
+            pvd.add(t, &format!("vtk/capsule_{k:06}.vtp")).unwrap();
+            // Every intermediate state on disk is a complete collection.
+            assert_eq!(Pvd::load(&p).unwrap().entries(), pvd.entries());
+        }
+        let mut back = Pvd::load(&p).unwrap();
+        assert_eq!(
+            back.entries()[3].time.to_bits(),
+            0.30000000000000004f64.to_bits()
+        );
+        back.truncate_after(0.2).unwrap();
+        let files: Vec<_> = Pvd::load(&p)
+            .unwrap()
+            .entries()
+            .iter()
+            .map(|e| e.file.clone())
+            .collect();
+        assert_eq!(
+            files,
+            [
+                "vtk/capsule_000000.vtp",
+                "vtk/capsule_000001.vtp",
+                "vtk/capsule_000002.vtp",
+                "vtk/capsule_000004.vtp"
+            ]
+        );
+    }
+
+    #[test]
+    fn pvd_load_errors() {
+        let dir = scratch("pvd-bad");
+        let p = dir.join("x.pvd");
+        assert!(matches!(Pvd::load(&p), Err(VtkError::Io { .. })));
+        std::fs::write(
+            &p,
+            "<VTKFile type=\"Collection\"><DataSet timestep=\"abc\" file=\"a.vtp\"/>",
+        )
+        .unwrap();
+        let err = Pvd::load(&p).unwrap_err();
+        assert!(
+            err.to_string().contains("x.pvd") && err.to_string().contains("abc"),
+            "{err}"
+        );
+        std::fs::write(&p, "hello").unwrap();
+        assert!(matches!(Pvd::load(&p), Err(VtkError::BadPvd { .. })));
+    }
+
+    /// An independent reader: Python's XML parser and base64 (skipped without python3).
+    #[test]
+    fn python_reads_binary_arrays() {
+        let ok = std::process::Command::new("python3")
+            .args(["-c", "import xml.etree.ElementTree, base64, struct"])
+            .status()
+            .is_ok_and(|s| s.success());
+        if !ok {
+            eprintln!("python3 not available; skipped");
+            return;
+        }
+        let dir = scratch("vtk-python");
+        let p = dir.join("c.vtp");
+        let (pts, tris) = tetra();
+        let e = [0.25, -1.0, 3.0, 1e300];
+        write_vtp(&p, &pts, &tris, &[DataArray::scalars("e", &e)]).unwrap();
+        let script = r#"
+import sys, base64, struct, xml.etree.ElementTree as ET
+root = ET.parse(sys.argv[1]).getroot()
+assert root.get("header_type") == "UInt64"
+for a in root.iter("DataArray"):
+    raw = base64.b64decode(a.text.strip())
+    (n,) = struct.unpack("<Q", raw[:8])
+    assert n == len(raw) - 8, (n, len(raw))
+    fmt = "d" if a.get("type") == "Float64" else "q"
+    vals = struct.unpack("<%d%s" % (n // 8, fmt), raw[8:])
+    print(a.get("Name") or "points", " ".join(repr(v) for v in vals))
+"#;
+        let out = std::process::Command::new("python3")
+            .arg("-c")
+            .arg(script)
+            .arg(&p)
+            .output()
+            .unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let text = String::from_utf8(out.stdout).unwrap();
+        let lines: Vec<&str> = text.lines().collect();
+        assert_eq!(lines[0], "e 0.25 -1.0 3.0 1e+300");
+        assert!(lines[1].starts_with("points 0.0 0.0 0.0 1.0 0.0 0.0"));
+        assert_eq!(lines[2], "connectivity 0 2 1 0 1 3 1 2 3 0 3 2");
+        assert_eq!(lines[3], "offsets 3 6 9 12");
+    }
+}
