@@ -720,7 +720,7 @@ mod tests {
         );
         let a = arrays(&xml);
         assert_eq!(f64s(&a[0]), rho);
-        assert_eq!(f64s(&a[0])[1 + 3 * 1 + 6 * 2], 1.0 + 10.0 + 200.0);
+        assert_eq!(f64s(&a[0])[1 + 3 + 6 * 2], 1.0 + 10.0 + 200.0);
         assert_eq!(f64s(&a[1]), u);
     }
 
@@ -846,5 +846,80 @@ for a in root.iter("DataArray"):
         assert!(lines[1].starts_with("points 0.0 0.0 0.0 1.0 0.0 0.0"));
         assert_eq!(lines[2], "connectivity 0 2 1 0 1 3 1 2 3 0 3 2");
         assert_eq!(lines[3], "offsets 3 6 9 12");
+    }
+
+    /// ParaView 5.11 itself opens the files (`cargo test --release --lib io::vtk -- --ignored`;
+    /// needs `pvbatch` and `xvfb-run`, skipped without them). Artifacts stay in
+    /// `target/verification/io-paraview/`.
+    #[test]
+    #[ignore]
+    fn paraview_opens_vtp_vti_and_pvd() {
+        let have = |tool: &str| {
+            std::process::Command::new("which")
+                .arg(tool)
+                .output()
+                .is_ok_and(|o| o.status.success())
+        };
+        if !have("pvbatch") || !have("xvfb-run") {
+            eprintln!("pvbatch or xvfb-run missing; skipped");
+            return;
+        }
+        let dir = std::path::Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("target/verification/io-paraview");
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(dir.join("vtk")).unwrap();
+        let (pts, tris) = tetra();
+        let mut capsule = Pvd::new(dir.join("capsule.pvd"));
+        let mut lattice = Pvd::new(dir.join("lattice.pvd"));
+        for k in 0..3 {
+            let moved: Vec<Vector3<f64>> = pts.iter().map(|p| p * (1.0 + k as f64)).collect();
+            let e = [k as f64; 4];
+            let f = DataArray::vectors_from("force", &moved);
+            let file = format!("vtk/capsule_{k}.vtp");
+            write_vtp(
+                &dir.join(&file),
+                &moved,
+                &tris,
+                &[DataArray::scalars("energy", &e), f],
+            )
+            .unwrap();
+            capsule.add(0.5 * k as f64, &file).unwrap();
+            let rho: Vec<f64> = (0..60).map(|m| m as f64 + k as f64).collect();
+            let u = vec![0.125; 180];
+            let file = format!("vtk/lattice_{k}.vti");
+            let data = [DataArray::scalars("rho", &rho), DataArray::new("u", 3, u)];
+            write_vti(&dir.join(&file), [5, 4, 3], [0.0; 3], [1.0; 3], &data).unwrap();
+            lattice.add(0.5 * k as f64, &file).unwrap();
+        }
+        let script = r#"
+import sys
+from paraview.simple import OpenDataFile, UpdatePipeline
+for name in ["capsule.pvd", "lattice.pvd"]:
+    r = OpenDataFile(sys.argv[1] + "/" + name)
+    times = list(r.TimestepValues)
+    r.UpdatePipeline(times[-1])
+    d = r.GetDataInformation()
+    arrays = sorted(r.PointData.keys())
+    rng = r.PointData[arrays[0]].GetRange()
+    print("RESULT", name, d.GetNumberOfPoints(), d.GetNumberOfCells(), ",".join(arrays), times, rng)
+"#;
+        std::fs::write(dir.join("check.py"), script).unwrap();
+        let out = std::process::Command::new("xvfb-run")
+            .args(["-a", "pvbatch"])
+            .arg(dir.join("check.py"))
+            .arg(&dir)
+            .output()
+            .unwrap();
+        let text = String::from_utf8_lossy(&out.stdout);
+        let results: Vec<&str> = text.lines().filter(|l| l.starts_with("RESULT")).collect();
+        assert_eq!(
+            results,
+            [
+                "RESULT capsule.pvd 4 4 energy,force [0.0, 0.5, 1.0] (2.0, 2.0)",
+                "RESULT lattice.pvd 60 24 rho,u [0.0, 0.5, 1.0] (2.0, 61.0)",
+            ],
+            "stdout: {text}\nstderr: {}",
+            String::from_utf8_lossy(&out.stderr)
+        );
     }
 }
