@@ -23,7 +23,7 @@ use std::fs::File;
 use std::io::{Read, Write};
 use std::path::{Path, PathBuf};
 
-use super::hash::xxh64;
+use super::hash::{xxh64, HashingWriter, Xxh64};
 
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
@@ -103,27 +103,58 @@ pub fn write<T: Serialize>(
             ),
         )));
     }
-    // One contiguous encoding: ~memcpy speed for Vec<f64>, and the length goes in the header.
-    let payload = postcard::to_allocvec(state).map_err(|e| {
+    // Two passes, so the payload is never held in memory: count its length for the header,
+    // then stream it, hashing on the way.
+    let encode_err = |e: postcard::Error| {
         io_err(std::io::Error::new(
             std::io::ErrorKind::InvalidData,
             format!("state does not serialize: {e}"),
         ))
-    })?;
+    };
+    let payload_len = postcard::to_io(state, Counter(0)).map_err(encode_err)?.0;
     let mut header = Vec::with_capacity(PREFIX_LEN + scene_key.len() + SUFFIX_LEN);
     header.extend_from_slice(&MAGIC);
     header.extend_from_slice(&FORMAT_VERSION.to_le_bytes());
     header.extend_from_slice(&(scene_key.len() as u32).to_le_bytes());
     header.extend_from_slice(scene_key.as_bytes());
     header.extend_from_slice(&step.to_le_bytes());
-    header.extend_from_slice(&(payload.len() as u64).to_le_bytes());
-    let checksum = xxh64(&payload, xxh64(&header, 0));
+    header.extend_from_slice(&payload_len.to_le_bytes());
+    let seed = xxh64(&header, 0);
     super::atomic_write_with(path, |w: &mut dyn Write| {
         w.write_all(&header)?;
-        w.write_all(&payload)?;
+        let hashing = HashingWriter {
+            inner: &mut *w,
+            hash: Xxh64::new(seed),
+        };
+        let hashing = postcard::to_io(state, hashing).map_err(|e| {
+            std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                format!("state does not serialize: {e}"),
+            )
+        })?;
+        if hashing.hash.total() != payload_len {
+            return Err(std::io::Error::new(
+                std::io::ErrorKind::InvalidData,
+                "state serialized to different lengths in two passes",
+            ));
+        }
+        let checksum = hashing.hash.finish();
         w.write_all(&checksum.to_le_bytes())
     })
     .map_err(io_err)
+}
+
+/// Counts bytes, stores none.
+struct Counter(u64);
+
+impl Write for Counter {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.0 += buf.len() as u64;
+        Ok(buf.len())
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        Ok(())
+    }
 }
 
 /// Reads a checkpoint written by [`write`] for the scene `expected_scene_key`: returns the
