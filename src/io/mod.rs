@@ -96,6 +96,23 @@ fn sync_dir(dir: &Path) {
     }
 }
 
+/// Formats an `f64` as the shortest string that parses back to the same value: plain decimals
+/// in the everyday range, an exponent outside it (Rust's `{}` never uses one, so it would spell
+/// 1e-300 with 300 zeros).
+#[derive(Debug, Clone, Copy)]
+pub(crate) struct Shortest(pub f64);
+
+impl std::fmt::Display for Shortest {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        let a = self.0.abs();
+        if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
+            write!(f, "{}", self.0)
+        } else {
+            write!(f, "{:e}", self.0)
+        }
+    }
+}
+
 #[cfg(test)]
 pub(crate) mod testutil {
     use std::path::PathBuf;
@@ -161,6 +178,36 @@ mod tests {
         let p = dir.join("no/such/dir/x.bin");
         let err = atomic_write(&p, b"x").unwrap_err();
         assert!(err.to_string().contains("x.bin"), "{err}");
+    }
+
+    #[test]
+    fn real_round_trips_and_reads_well() {
+        let cases = [
+            (0.5, "0.5"),
+            (-0.0, "-0"),
+            (1e-300, "1e-300"),
+            (1.5e20, "1.5e20"),
+            (123.25, "123.25"),
+        ];
+        for (v, s) in cases {
+            assert_eq!(Shortest(v).to_string(), s);
+        }
+        for v in [
+            f64::NAN,
+            f64::INFINITY,
+            1.2345678901234567e-5,
+            9_999_999_999_999_998.0,
+            123456789e20,
+            f64::from_bits(1),
+            0.1 + 0.2,
+        ] {
+            let s = Shortest(v).to_string();
+            let back: f64 = s.parse().unwrap();
+            assert!(
+                back.to_bits() == v.to_bits() || (v.is_nan() && back.is_nan()),
+                "{s}"
+            );
+        }
     }
 
     #[test]

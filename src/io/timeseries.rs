@@ -3,11 +3,13 @@
 //! The header is fixed at creation. Each [`TimeSeries::append`] writes one whole line in one
 //! `write` call to an unbuffered file, so an interrupted run leaves every completed row on
 //! disk (at worst a torn last line, which [`TimeSeries::open_for_resume`] drops). Reals are
-//! written as Rust's shortest round-trip strings: parsing a cell gives back the same `f64`.
+//! written as the shortest strings that parse back to the same value: parsing a cell gives back the same `f64`.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
 use std::path::{Path, PathBuf};
+
+use super::Shortest;
 
 /// One cell of a row.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -188,7 +190,7 @@ impl TimeSeries {
             }
             let _ = match *f {
                 Field::Int(v) => write!(self.line, "{v}"),
-                Field::Real(v) => write_real(&mut self.line, v),
+                Field::Real(v) => write!(self.line, "{}", Shortest(v)),
                 Field::Text(t) => {
                     if t.contains([',', '"', '\n', '\r']) {
                         return Err(TimeSeriesError::BadText {
@@ -204,18 +206,6 @@ impl TimeSeries {
         self.file
             .write_all(self.line.as_bytes())
             .map_err(|source| io_err(&self.path, source))
-    }
-}
-
-/// Shortest round-trip form; plain decimals in the everyday range, exponent outside it (Rust's
-/// `{}` never uses an exponent, which would spell 1e-300 with 300 zeros).
-fn write_real(out: &mut String, v: f64) -> std::fmt::Result {
-    use std::fmt::Write as _;
-    let a = v.abs();
-    if a == 0.0 || !a.is_finite() || (1e-5..1e16).contains(&a) {
-        write!(out, "{v}")
-    } else {
-        write!(out, "{v:e}")
     }
 }
 
@@ -285,21 +275,6 @@ mod tests {
         assert_eq!(cells[4], "-0");
         assert_eq!(cells[5], "1e-300");
         assert_eq!(cells[1].parse::<f64>().unwrap(), 3.0 * 0.1);
-        for v in [
-            f64::NAN,
-            f64::INFINITY,
-            1.2345678901234567e-5,
-            9_999_999_999_999_998.0,
-            123456789e20,
-        ] {
-            let mut s = String::new();
-            write_real(&mut s, v).unwrap();
-            let back: f64 = s.parse().unwrap();
-            assert!(
-                back.to_bits() == v.to_bits() || (v.is_nan() && back.is_nan()),
-                "{s}"
-            );
-        }
     }
 
     #[test]

@@ -12,13 +12,15 @@ use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
+use super::Shortest;
+
 /// How arrays are stored in the XML.
 #[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
 pub enum Encoding {
     /// Inline base64 with a `UInt64` byte-count header (compact, exact).
     #[default]
     Binary,
-    /// Whitespace-separated text, shortest round-trip `{:e}` floats.
+    /// Whitespace-separated text, shortest round-trip floats.
     Ascii,
 }
 
@@ -198,7 +200,7 @@ pub fn write_vti_with(
         })?;
     check_arrays(path, n, point_data)?;
     let extent = format!("0 {} 0 {} 0 {}", dims[0] - 1, dims[1] - 1, dims[2] - 1);
-    let triple = |v: [f64; 3]| format!("{:e} {:e} {:e}", v[0], v[1], v[2]);
+    let triple = |v: [f64; 3]| format!("{} {} {}", Shortest(v[0]), Shortest(v[1]), Shortest(v[2]));
     super::atomic_write_with(path, |w| {
         write!(
             w,
@@ -262,7 +264,7 @@ impl Word for f64 {
         self.to_le_bytes()
     }
     fn ascii(self, w: &mut dyn Write) -> std::io::Result<()> {
-        write!(w, "{self:e}")
+        write!(w, "{}", Shortest(self))
     }
 }
 impl Word for i64 {
@@ -517,10 +519,10 @@ impl Pvd {
             "<?xml version=\"1.0\"?>\n<VTKFile type=\"Collection\" version=\"0.1\" byte_order=\"LittleEndian\">\n  <Collection>\n",
         );
         for e in &self.entries {
-            // `{:e}` is the shortest string that parses back to the same f64.
+            // `Shortest` parses back to the same f64, so `truncate_after` compares exactly.
             s.push_str(&format!(
-                "    <DataSet timestep=\"{:e}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
-                e.time,
+                "    <DataSet timestep=\"{}\" group=\"\" part=\"0\" file=\"{}\"/>\n",
+                Shortest(e.time),
                 xml_escape(&e.file)
             ));
         }
@@ -715,9 +717,7 @@ mod tests {
         write_vti(&p, dims, [0.5, 0.0, -1.0], [1.0, 1.0, 0.5], &data).unwrap();
         let xml = std::fs::read_to_string(&p).unwrap();
         assert!(xml.contains("WholeExtent=\"0 2 0 1 0 3\""), "{xml}");
-        assert!(
-            xml.contains("Origin=\"5e-1 0e0 -1e0\"") && xml.contains("Spacing=\"1e0 1e0 5e-1\"")
-        );
+        assert!(xml.contains("Origin=\"0.5 0 -1\"") && xml.contains("Spacing=\"1 1 0.5\""));
         let a = arrays(&xml);
         assert_eq!(f64s(&a[0]), rho);
         assert_eq!(f64s(&a[0])[1 + 3 + 6 * 2], 1.0 + 10.0 + 200.0);
