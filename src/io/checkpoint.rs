@@ -64,7 +64,7 @@ pub enum CheckpointError {
         found: u32,
         expected: u32,
     },
-    #[error("checkpoint {} is truncated: {found_bytes} bytes on disk, its header needs {expected_bytes}", path.display())]
+    #[error("checkpoint {} is truncated: {found_bytes} bytes on disk, {expected_bytes} expected (an interrupted copy?)", path.display())]
     Truncated {
         path: PathBuf,
         expected_bytes: u64,
@@ -120,7 +120,7 @@ pub fn write<T: Serialize>(
     header.extend_from_slice(&step.to_le_bytes());
     header.extend_from_slice(&payload_len.to_le_bytes());
     let seed = xxh64(&header, 0);
-    super::atomic_write_with(path, |w: &mut dyn Write| {
+    super::replace_file(path, |w: &mut dyn Write| {
         w.write_all(&header)?;
         let hashing = HashingWriter {
             inner: &mut *w,
@@ -155,6 +155,13 @@ impl Write for Counter {
     fn flush(&mut self) -> std::io::Result<()> {
         Ok(())
     }
+}
+
+/// A compact scene key: the XXH64 of `canonical_scene` (e.g. the resolved scene serialized
+/// canonically) as 16 hex digits. Passing the canonical string itself to [`write`] works too
+/// and makes a [`CheckpointError::ForeignScene`] message show what differs.
+pub fn scene_key(canonical_scene: &str) -> String {
+    format!("xxh64:{:016x}", xxh64(canonical_scene.as_bytes(), 0))
 }
 
 /// Reads a checkpoint written by [`write`] for the scene `expected_scene_key`: returns the
@@ -341,6 +348,20 @@ mod tests {
             file_len,
             (PREFIX_LEN + 9 + SUFFIX_LEN + CHECKSUM_LEN) as u64 + h.payload_len
         );
+    }
+
+    #[test]
+    fn same_state_gives_same_bytes() {
+        // Checkpoint -> restore -> checkpoint again must be byte-identical (restart contract).
+        let dir = scratch("ckpt-det");
+        let (a, b) = (dir.join("a.ckpt"), dir.join("b.ckpt"));
+        write(&a, "k", 9, &sample()).unwrap();
+        let (step, s): (u64, State) = read(&a, "k").unwrap();
+        write(&b, "k", step, &s).unwrap();
+        assert_eq!(std::fs::read(&a).unwrap(), std::fs::read(&b).unwrap());
+        assert_eq!(scene_key("a = 1"), scene_key("a = 1"));
+        assert_ne!(scene_key("a = 1"), scene_key("a = 2"));
+        assert_eq!(scene_key("").len(), 6 + 16);
     }
 
     #[test]

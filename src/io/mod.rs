@@ -31,6 +31,7 @@ use std::sync::atomic::{AtomicU64, Ordering};
 const WRITE_BUFFER: usize = 1 << 20;
 
 /// Writes `bytes` to `path` atomically: readers see the old content or all of the new one.
+/// The error message names `path`.
 pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
     atomic_write_with(path, |w| w.write_all(bytes))
 }
@@ -42,14 +43,21 @@ pub fn atomic_write_with<F>(path: &Path, fill: F) -> std::io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
+    replace_file(path, fill)
+        .map_err(|e| std::io::Error::new(e.kind(), format!("writing {}: {e}", path.display())))
+}
+
+/// [`atomic_write_with`] without naming `path` in the error, for callers whose own error
+/// type carries the path.
+pub(crate) fn replace_file<F>(path: &Path, fill: F) -> std::io::Result<()>
+where
+    F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
+{
     let tmp = temp_path(path)?;
     let result = write_and_sync(&tmp, fill).and_then(|()| fs::rename(&tmp, path));
     if let Err(e) = result {
         let _ = fs::remove_file(&tmp);
-        return Err(std::io::Error::new(
-            e.kind(),
-            format!("writing {}: {e}", path.display()),
-        ));
+        return Err(e);
     }
     sync_dir(parent_dir(path));
     Ok(())

@@ -96,7 +96,8 @@ impl TimeSeries {
             });
         }
         let content = format!("{}\n", header.join(","));
-        super::atomic_write(path, content.as_bytes()).map_err(|source| io_err(path, source))?;
+        super::replace_file(path, |w| w.write_all(content.as_bytes()))
+            .map_err(|source| io_err(path, source))?;
         Self::open_append(path, header.len())
     }
 
@@ -152,7 +153,8 @@ impl TimeSeries {
                 kept.push_str(line);
             }
         }
-        super::atomic_write(path, kept.as_bytes()).map_err(|source| io_err(path, source))?;
+        super::replace_file(path, |w| w.write_all(kept.as_bytes()))
+            .map_err(|source| io_err(path, source))?;
         Self::open_append(path, header.len())
     }
 

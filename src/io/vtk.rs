@@ -138,7 +138,7 @@ pub fn write_vtp_with<P: AsXyz>(
             });
         }
     }
-    super::atomic_write_with(path, |w| {
+    super::replace_file(path, |w| {
         write!(w, "<?xml version=\"1.0\"?>\n{}\n", vtkfile_open("PolyData"))?;
         writeln!(w, "  <PolyData>")?;
         writeln!(
@@ -201,7 +201,7 @@ pub fn write_vti_with(
     check_arrays(path, n, point_data)?;
     let extent = format!("0 {} 0 {} 0 {}", dims[0] - 1, dims[1] - 1, dims[2] - 1);
     let triple = |v: [f64; 3]| format!("{} {} {}", Shortest(v[0]), Shortest(v[1]), Shortest(v[2]));
-    super::atomic_write_with(path, |w| {
+    super::replace_file(path, |w| {
         write!(
             w,
             "<?xml version=\"1.0\"?>\n{}\n",
@@ -498,12 +498,17 @@ impl Pvd {
         &self.entries
     }
 
-    /// Appends a dataset at `time` and rewrites the collection.
+    /// Appends a dataset at `time` and rewrites the collection. Adding a file that is already
+    /// listed updates its time instead, so a resumed run that rewrites the snapshot at the
+    /// restored step does not list it twice.
     pub fn add(&mut self, time: f64, relative_file: &str) -> Result<(), VtkError> {
-        self.entries.push(PvdEntry {
-            time,
-            file: relative_file.to_owned(),
-        });
+        match self.entries.iter_mut().find(|e| e.file == relative_file) {
+            Some(e) => e.time = time,
+            None => self.entries.push(PvdEntry {
+                time,
+                file: relative_file.to_owned(),
+            }),
+        }
         self.write()
     }
 
@@ -527,9 +532,11 @@ impl Pvd {
             ));
         }
         s.push_str("  </Collection>\n</VTKFile>\n");
-        super::atomic_write(&self.path, s.as_bytes()).map_err(|source| VtkError::Io {
-            path: self.path.clone(),
-            source,
+        super::replace_file(&self.path, |w| w.write_all(s.as_bytes())).map_err(|source| {
+            VtkError::Io {
+                path: self.path.clone(),
+                source,
+            }
         })
     }
 }
@@ -764,6 +771,12 @@ mod tests {
             back.entries()[3].time.to_bits(),
             0.30000000000000004f64.to_bits()
         );
+        back.add(0.1, "vtk/capsule_000001.vtp").unwrap();
+        assert_eq!(
+            back.entries().len(),
+            times.len(),
+            "re-adding a file does not duplicate it"
+        );
         back.truncate_after(0.2).unwrap();
         let files: Vec<_> = Pvd::load(&p)
             .unwrap()
@@ -921,5 +934,29 @@ for name in ["capsule.pvd", "lattice.pvd"]:
             "stdout: {text}\nstderr: {}",
             String::from_utf8_lossy(&out.stderr)
         );
+    }
+
+    /// Timing of a 128^3 lattice with density and velocity (`--ignored --nocapture`).
+    #[test]
+    #[ignore]
+    fn speed_vti_128() {
+        let dir = scratch("vti-speed");
+        let n = 128 * 128 * 128;
+        let rho: Vec<f64> = (0..n).map(|i| 1.0 + i as f64 * 1e-9).collect();
+        let u: Vec<f64> = (0..3 * n).map(|i| i as f64 * 1e-12).collect();
+        let data = [
+            DataArray::scalars("rho", &rho),
+            DataArray::new("u", 3, &u[..]),
+        ];
+        let p = dir.join("l.vti");
+        let t = std::time::Instant::now();
+        write_vti(&p, [128; 3], [0.0; 3], [1.0; 3], &data).unwrap();
+        let dt = t.elapsed().as_secs_f64();
+        let mb = std::fs::metadata(&p).unwrap().len() as f64 / 1e6;
+        println!(
+            "vti 128^3 rho+u: {mb:.0} MB on disk ({:.0} MB raw) in {dt:.2} s",
+            (4 * n * 8) as f64 / 1e6
+        );
+        std::fs::remove_dir_all(&dir).unwrap();
     }
 }
