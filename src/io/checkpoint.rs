@@ -72,7 +72,7 @@ pub enum CheckpointError {
     },
     #[error("checkpoint {} is corrupt: {detail}", path.display())]
     Corrupt { path: PathBuf, detail: &'static str },
-    #[error("checkpoint {} was written by a different scene (its key is {found:?}, this scene's is {expected:?})", path.display())]
+    #[error("checkpoint {} was written by a different scene (its key is {:?}, this scene's is {:?})", path.display(), short(.found), short(.expected))]
     ForeignScene {
         path: PathBuf,
         found: String,
@@ -80,6 +80,15 @@ pub enum CheckpointError {
     },
     #[error("checkpoint {} is intact but does not decode as this build's state: {msg}", path.display())]
     Decode { path: PathBuf, msg: String },
+}
+
+/// A key as shown in messages: canonical scene strings can be long.
+fn short(key: &str) -> String {
+    const SHOWN: usize = 120;
+    match key.char_indices().nth(SHOWN) {
+        Some((i, _)) => format!("{}... ({} bytes)", &key[..i], key.len()),
+        None => key.to_owned(),
+    }
 }
 
 /// Writes `state` at `step` to `path` atomically. `scene_key` identifies the resolved scene
@@ -158,7 +167,7 @@ impl Write for Counter {
 }
 
 /// A compact scene key: the XXH64 of `canonical_scene` (e.g. the resolved scene serialized
-/// canonically) as 16 hex digits. Passing the canonical string itself to [`write`] works too
+/// canonically) as `xxh64:` and 16 hex digits. Passing the canonical string itself to [`write`] works too
 /// and makes a [`CheckpointError::ForeignScene`] message show what differs.
 pub fn scene_key(canonical_scene: &str) -> String {
     format!("xxh64:{:016x}", xxh64(canonical_scene.as_bytes(), 0))
@@ -394,6 +403,12 @@ mod tests {
         write(&p, "scene-A", 1, &sample()).unwrap();
         let err = read::<State>(&p, "scene-B").unwrap_err();
         assert!(matches!(err, CheckpointError::ForeignScene { .. }), "{err}");
+        let long = "x".repeat(5000);
+        let long_err = read::<State>(&p, &long).unwrap_err().to_string();
+        assert!(
+            long_err.len() < 400 && long_err.contains("5000 bytes"),
+            "{long_err}"
+        );
         let msg = err.to_string();
         assert!(
             msg.contains("different scene") && msg.contains("scene-A") && msg.contains("c.ckpt"),
