@@ -16,7 +16,7 @@
 //! "Header" is every byte before the payload, so the checksum also covers the key and the
 //! step. postcard stores `f64` as its 8 raw bytes, so NaN payloads, `-0.0` and subnormals
 //! come back bit for bit. A file is checked in the order magic, version, length, checksum,
-//! scene key, decode; whatever the bytes, [`read`] returns an error and never panics.
+//! scene key, decode; whatever the bytes, [`read()`] returns an error and never panics.
 
 use serde::{de::DeserializeOwned, Serialize};
 use std::fs::File;
@@ -92,7 +92,7 @@ fn short(key: &str) -> String {
 }
 
 /// Writes `state` at `step` to `path` atomically. `scene_key` identifies the resolved scene
-/// (a hash or canonical string); [`read`] refuses a checkpoint with another key.
+/// (a hash or canonical string); [`read()`] refuses a checkpoint with another key.
 pub fn write<T: Serialize>(
     path: &Path,
     scene_key: &str,
@@ -167,13 +167,14 @@ impl Write for Counter {
 }
 
 /// A compact scene key: the XXH64 of `canonical_scene` (e.g. the resolved scene serialized
-/// canonically) as `xxh64:` and 16 hex digits. Passing the canonical string itself to [`write`] works too
-/// and makes a [`CheckpointError::ForeignScene`] message show what differs.
+/// canonically) as `xxh64:` and 16 hex digits. Passing the canonical string itself to
+/// [`write()`] works too and makes a [`CheckpointError::ForeignScene`] message show what
+/// differs.
 pub fn scene_key(canonical_scene: &str) -> String {
     format!("xxh64:{:016x}", xxh64(canonical_scene.as_bytes(), 0))
 }
 
-/// Reads a checkpoint written by [`write`] for the scene `expected_scene_key`: returns the
+/// Reads a checkpoint written by [`write()`] for the scene `expected_scene_key`: returns the
 /// step and the state.
 pub fn read<T: DeserializeOwned>(
     path: &Path,
@@ -218,7 +219,7 @@ pub fn read<T: DeserializeOwned>(
 
 /// Reads and checks the header only (at most the fixed fields plus [`MAX_KEY_LEN`] bytes),
 /// including that the file is long enough for the payload it announces. The checksum is not
-/// verified: that needs the payload, i.e. [`read`].
+/// verified: that needs the payload, i.e. [`read()`].
 pub fn peek(path: &Path) -> Result<Header, CheckpointError> {
     let io_err = |source| CheckpointError::Io {
         path: path.to_owned(),

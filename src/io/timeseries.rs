@@ -3,7 +3,7 @@
 //! The header is fixed at creation. Each [`TimeSeries::append`] writes one whole line in one
 //! `write` call to an unbuffered file, so an interrupted run leaves every completed row on
 //! disk (at worst a torn last line, which [`TimeSeries::open_for_resume`] drops). Reals are
-//! written as the shortest strings that parse back to the same value: parsing a cell gives back the same `f64`.
+//! written as the shortest strings that parse back to the same `f64`.
 
 use std::fs::{File, OpenOptions};
 use std::io::Write;
