@@ -20,6 +20,7 @@
 
 pub mod coupling;
 pub mod ibm;
+pub mod io;
 pub mod lbm;
 pub mod membrane;
 pub mod report;
