@@ -75,12 +75,22 @@ fn main() {
     let res = match cli.cmd {
         Cmd::Check { scene, time_steps } => check(&scene, time_steps),
         Cmd::Run { scene, out, quiet } => read_scene(&scene).and_then(|s| {
-            let opts = RunOptions { quiet, ..Default::default() };
-            run::run(&s, &out, &opts).map(|plot| println!("plot: {}", plot.display())).map_err(|e| e.to_string())
+            let opts = RunOptions {
+                quiet,
+                ..Default::default()
+            };
+            run::run(&s, &out, &opts)
+                .map(|plot| println!("plot: {}", plot.display()))
+                .map_err(|e| e.to_string())
         }),
         Cmd::Resume { dir, quiet } => {
-            let opts = RunOptions { quiet, ..Default::default() };
-            run::resume(&dir, &opts).map(|plot| println!("plot: {}", plot.display())).map_err(|e| e.to_string())
+            let opts = RunOptions {
+                quiet,
+                ..Default::default()
+            };
+            run::resume(&dir, &opts)
+                .map(|plot| println!("plot: {}", plot.display()))
+                .map_err(|e| e.to_string())
         }
         Cmd::Poiseuille {
             out,
@@ -98,7 +108,9 @@ fn main() {
 fn read_scene(path: &std::path::Path) -> Result<Scene, String> {
     let text = std::fs::read_to_string(path).map_err(|e| format!("{}: {e}", path.display()))?;
     let scene = Scene::from_toml(&text).map_err(|e| format!("{}: {e}", path.display()))?;
-    scene.validate().map_err(|e| format!("{}: {e}", path.display()))?;
+    scene
+        .validate()
+        .map_err(|e| format!("{}: {e}", path.display()))?;
     Ok(scene)
 }
 
@@ -109,25 +121,61 @@ fn check(path: &std::path::Path, time_steps: u64) -> Result<(), String> {
     let cells = (u.nx * u.ny * u.nz) as f64;
     let steps = sim.total_steps();
     println!("scene {}: valid", path.display());
-    println!("lattice            {} x {} x {} = {:.3e} cells", u.nx, u.ny, u.nz, cells);
-    println!("capsule            a = {} nodes, {} triangles", u.a, sim.capsule.membrane.reference().n_triangles());
-    println!("tau outer / inner  {:.6} / {:.6}   (nu {:.6} / {:.6})", u.tau_outer, u.tau_inner, u.nu_outer, u.nu_inner);
-    println!("shear rate k       {:.6e} per step; wall speed {:.6e} (Mach {:.4})", u.k, u.wall_speed, u.wall_mach);
-    println!("E_s                {:.6e}   (G_s = E_s/3 = {:.6e})", u.e_s, u.e_s / 3.0);
+    println!(
+        "lattice            {} x {} x {} = {:.3e} cells",
+        u.nx, u.ny, u.nz, cells
+    );
+    println!(
+        "capsule            a = {} nodes, {} triangles",
+        u.a,
+        sim.capsule.membrane.reference().n_triangles()
+    );
+    println!(
+        "tau outer / inner  {:.6} / {:.6}   (nu {:.6} / {:.6})",
+        u.tau_outer, u.tau_inner, u.nu_outer, u.nu_inner
+    );
+    println!(
+        "shear rate k       {:.6e} per step; wall speed {:.6e} (Mach {:.4})",
+        u.k, u.wall_speed, u.wall_mach
+    );
+    println!(
+        "E_s                {:.6e}   (G_s = E_s/3 = {:.6e})",
+        u.e_s,
+        u.e_s / 3.0
+    );
     println!("E_B                {:.6e}", u.e_b);
     println!("mu_s               {:.6e}", u.mu_s);
     match (u.e_m, u.tau1) {
-        (Some(e_m), Some(t1)) => println!("E_m, tau_1         {e_m:.6e}, {t1:.3} steps (tau_1 = mu_s/E_m)"),
+        (Some(e_m), Some(t1)) => {
+            println!("E_m, tau_1         {e_m:.6e}, {t1:.3} steps (tau_1 = mu_s/E_m)")
+        }
         _ if scene.physics.eta > 0.0 => println!("membrane viscosity Kelvin-Voigt (G = inf)"),
         _ => println!("membrane viscosity none (eta = 0: no history kept)"),
     }
     println!("c0                 {:.6e} per node", u.c0);
-    println!("steps              {} shear + {} recovery = {}", u.steps_shear, u.steps_recovery, steps);
+    println!(
+        "steps              {} shear + {} recovery = {}",
+        u.steps_shear, u.steps_recovery, steps
+    );
     println!("cell updates       {:.3e}", cells * steps as f64);
-    println!("models             viscosity field: {}, SLS history: {}, bending: {}",
-        if scene.physics.v != 1.0 { "yes" } else { "no (V = 1)" },
-        if sim.capsule.membrane.law().has_history() { "yes" } else { "no" },
-        if sim.capsule.membrane.bending().is_some() { "yes" } else { "no (Eb = 0)" });
+    println!(
+        "models             viscosity field: {}, SLS history: {}, bending: {}",
+        if scene.physics.v != 1.0 {
+            "yes"
+        } else {
+            "no (V = 1)"
+        },
+        if sim.capsule.membrane.law().has_history() {
+            "yes"
+        } else {
+            "no"
+        },
+        if sim.capsule.membrane.bending().is_some() {
+            "yes"
+        } else {
+            "no (Eb = 0)"
+        }
+    );
     if time_steps > 0 {
         // Warm-up: the first steps fault in the second population array and the force field.
         for _ in 0..3.min(steps) {

@@ -8,7 +8,11 @@
 //! `capsule.pvd`, `fluid.pvd`.
 
 use crate::coupling::Window;
-use crate::io::{self, checkpoint, timeseries::{Existing, Field, TimeSeries}, vtk};
+use crate::io::{
+    self, checkpoint,
+    timeseries::{Existing, Field, TimeSeries},
+    vtk,
+};
 use crate::lbm::Boundary;
 use crate::membrane::ElementHistory;
 use crate::report::plot::{Plot, Series};
@@ -23,8 +27,19 @@ use std::path::{Path, PathBuf};
 use std::time::Instant;
 
 /// Columns of `timeseries.csv` (θ in radians).
-pub const COLUMNS: [&str; 11] =
-    ["step", "kt", "phase", "D_xy", "theta", "volume", "area", "centroid_x", "centroid_y", "centroid_z", "max_node_speed"];
+pub const COLUMNS: [&str; 11] = [
+    "step",
+    "kt",
+    "phase",
+    "D_xy",
+    "theta",
+    "volume",
+    "area",
+    "centroid_x",
+    "centroid_y",
+    "centroid_z",
+    "max_node_speed",
+];
 
 /// Everything needed to continue a run exactly.
 #[derive(Serialize, Deserialize)]
@@ -98,8 +113,13 @@ fn restore(sim: &mut Simulation, st: State) -> Result<(Vec<Sample>, f64), RunErr
     sim.capsule.positions = unv3(&st.positions);
     sim.capsule.velocities = unv3(&st.velocities);
     sim.capsule.forces = unv3(&st.forces);
-    sim.capsule.membrane.set_history(st.history).map_err(out_err)?;
-    sim.lattice.set_populations(&st.populations).map_err(out_err)?;
+    sim.capsule
+        .membrane
+        .set_history(st.history)
+        .map_err(out_err)?;
+    sim.lattice
+        .set_populations(&st.populations)
+        .map_err(out_err)?;
     sim.lattice.set_boundary(st.boundary).map_err(out_err)?;
     if let Some(w) = st.force_window {
         let d = sim.lattice.dims();
@@ -161,27 +181,40 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunE
     }
     let sim = Simulation::new(scene)?;
     io::atomic_write(&out.join("scene.toml"), scene.to_toml().as_bytes()).map_err(out_err)?;
-    let ts = TimeSeries::create(&out.join("timeseries.csv"), &COLUMNS, Existing::Refuse).map_err(out_err)?;
+    let ts = TimeSeries::create(&out.join("timeseries.csv"), &COLUMNS, Existing::Refuse)
+        .map_err(out_err)?;
     drive(sim, ts, Vec::new(), 0.0, out, opts)
 }
 
 /// Continues the run in `out` from its checkpoint.
 pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
     if out.join("summary.json").exists() {
-        return Err(RunError::Output(format!("{} holds a finished run; nothing to resume", out.display())));
+        return Err(RunError::Output(format!(
+            "{} holds a finished run; nothing to resume",
+            out.display()
+        )));
     }
-    let text = std::fs::read_to_string(out.join("scene.toml")).map_err(|e| RunError::Output(format!("{}: {e}", out.join("scene.toml").display())))?;
+    let text = std::fs::read_to_string(out.join("scene.toml"))
+        .map_err(|e| RunError::Output(format!("{}: {e}", out.join("scene.toml").display())))?;
     let scene = Scene::from_toml(&text).map_err(SimError::from)?;
     let mut sim = Simulation::new(&scene)?;
     let ck = out.join("checkpoint.bin");
     let (step, st): (u64, State) = checkpoint::read(&ck, &key_of(&scene)).map_err(out_err)?;
     let (samples, secs) = restore(&mut sim, st)?;
     debug_assert_eq!(sim.step, step);
-    let ts = TimeSeries::open_for_resume(&out.join("timeseries.csv"), &COLUMNS, step).map_err(out_err)?;
+    let ts = TimeSeries::open_for_resume(&out.join("timeseries.csv"), &COLUMNS, step)
+        .map_err(out_err)?;
     drive(sim, ts, samples, secs, out, opts)
 }
 
-fn drive(mut sim: Simulation, mut ts: TimeSeries, mut samples: Vec<Sample>, secs0: f64, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
+fn drive(
+    mut sim: Simulation,
+    mut ts: TimeSeries,
+    mut samples: Vec<Sample>,
+    secs0: f64,
+    out: &Path,
+    opts: &RunOptions,
+) -> Result<PathBuf, RunError> {
     let k = sim.units.k;
     let sample_every = cadence(sim.scene.output.sample_every_kt, k);
     let ckpt_every = cadence(sim.scene.output.checkpoint_every_kt, k);
@@ -195,7 +228,10 @@ fn drive(mut sim: Simulation, mut ts: TimeSeries, mut samples: Vec<Sample>, secs
         samples.push(s);
     }
     let mut pvd = if vtk_every > 0 {
-        let (mut a, mut b) = (load_pvd(&out.join("capsule.pvd"))?, load_pvd(&out.join("fluid.pvd"))?);
+        let (mut a, mut b) = (
+            load_pvd(&out.join("capsule.pvd"))?,
+            load_pvd(&out.join("fluid.pvd"))?,
+        );
         let t = sim.step as Real * k;
         a.truncate_after(t).map_err(out_err)?;
         b.truncate_after(t).map_err(out_err)?;
@@ -209,7 +245,10 @@ fn drive(mut sim: Simulation, mut ts: TimeSeries, mut samples: Vec<Sample>, secs
     let mut taken = 0u64;
     while sim.step < total {
         if opts.stop_after == Some(taken) {
-            return Err(RunError::Output(format!("stopped after {taken} steps at step {} (as asked)", sim.step)));
+            return Err(RunError::Output(format!(
+                "stopped after {taken} steps at step {} (as asked)",
+                sim.step
+            )));
         }
         sim.advance()?;
         taken += 1;
@@ -230,7 +269,11 @@ fn drive(mut sim: Simulation, mut ts: TimeSeries, mut samples: Vec<Sample>, secs
             }
         }
         let el = t0.elapsed().as_secs_f64();
-        progress.update(step, cells * (step - start_step) as f64 / el.max(1e-9) / 1e6, samples.last().map_or(0.0, |s| s.d_xy));
+        progress.update(
+            step,
+            cells * (step - start_step) as f64 / el.max(1e-9) / 1e6,
+            samples.last().map_or(0.0, |s| s.d_xy),
+        );
     }
     progress.finish();
     let wall = secs0 + t0.elapsed().as_secs_f64();
@@ -246,7 +289,12 @@ fn load_pvd(p: &Path) -> Result<vtk::Pvd, RunError> {
     }
 }
 
-fn write_vtk(sim: &Simulation, out: &Path, cap: &mut vtk::Pvd, flu: &mut vtk::Pvd) -> Result<(), RunError> {
+fn write_vtk(
+    sim: &Simulation,
+    out: &Path,
+    cap: &mut vtk::Pvd,
+    flu: &mut vtk::Pvd,
+) -> Result<(), RunError> {
     let t = sim.step as Real * sim.units.k;
     let tris = &sim.capsule.membrane.reference().triangles;
     let name = format!("capsule_{:09}.vtp", sim.step);
@@ -256,31 +304,86 @@ fn write_vtk(sim: &Simulation, out: &Path, cap: &mut vtk::Pvd, flu: &mut vtk::Pv
     ];
     if let Some(h) = sim.capsule.membrane.bending() {
         arrays.push(vtk::DataArray::new("mean_curvature", 1, h.kappa().to_vec()));
-        arrays.push(vtk::DataArray::new("gaussian_curvature", 1, h.kappa_g().to_vec()));
+        arrays.push(vtk::DataArray::new(
+            "gaussian_curvature",
+            1,
+            h.kappa_g().to_vec(),
+        ));
     }
     vtk::write_vtp(&out.join(&name), &sim.capsule.positions, tris, &arrays).map_err(out_err)?;
     cap.add(t, &name).map_err(out_err)?;
     let (rho, u) = sim.lattice.macroscopic();
     let d = sim.lattice.dims();
-    let uv: Vec<Real> = (0..d.cells()).flat_map(|c| [u[0][c], u[1][c], u[2][c]]).collect();
-    let mut fa = vec![vtk::DataArray::new("density", 1, rho), vtk::DataArray::new("velocity", 3, uv)];
+    let uv: Vec<Real> = (0..d.cells())
+        .flat_map(|c| [u[0][c], u[1][c], u[2][c]])
+        .collect();
+    let mut fa = vec![
+        vtk::DataArray::new("density", 1, rho),
+        vtk::DataArray::new("velocity", 3, uv),
+    ];
     if let Some(s) = sim.lattice.s_nu_field() {
-        fa.push(vtk::DataArray::new("viscosity", 1, s.iter().map(|s| crate::lbm::viscosity_of_rate(*s)).collect::<Vec<_>>()));
+        fa.push(vtk::DataArray::new(
+            "viscosity",
+            1,
+            s.iter()
+                .map(|s| crate::lbm::viscosity_of_rate(*s))
+                .collect::<Vec<_>>(),
+        ));
     }
     let fname = format!("fluid_{:09}.vti", sim.step);
-    vtk::write_vti(&out.join(&fname), [d.nx, d.ny, d.nz], [0.0; 3], [1.0; 3], &fa).map_err(out_err)?;
+    vtk::write_vti(
+        &out.join(&fname),
+        [d.nx, d.ny, d.nz],
+        [0.0; 3],
+        [1.0; 3],
+        &fa,
+    )
+    .map_err(out_err)?;
     flu.add(t, &fname).map_err(out_err)?;
     Ok(())
 }
 
-fn write_summary(sim: &Simulation, samples: &[Sample], wall: f64, out: &Path) -> Result<(), RunError> {
+fn write_summary(
+    sim: &Simulation,
+    samples: &[Sample],
+    wall: f64,
+    out: &Path,
+) -> Result<(), RunError> {
     let last = samples.last().copied().unwrap_or_else(|| sim.sample());
-    let max_d = samples.iter().max_by(|a, b| a.d_xy.total_cmp(&b.d_xy)).copied().unwrap_or(last);
-    let drift = samples.iter().map(|s| (s.volume / sim.volume0 - 1.0).abs()).fold(0.0, Real::max);
+    let max_d = samples
+        .iter()
+        .max_by(|a, b| a.d_xy.total_cmp(&b.d_xy))
+        .copied()
+        .unwrap_or(last);
+    let drift = samples
+        .iter()
+        .map(|s| (s.volume / sim.volume0 - 1.0).abs())
+        .fold(0.0, Real::max);
     let steps = sim.step;
     let cells = sim.lattice.dims().cells() as f64;
-    let stop = samples.iter().filter(|s| s.step <= sim.units.steps_shear).last().copied().unwrap_or(last);
+    let stop = samples
+        .iter()
+        .filter(|s| s.step <= sim.units.steps_shear)
+        .last()
+        .copied()
+        .unwrap_or(last);
+    let pos: Vec<u8> = sim
+        .capsule
+        .positions
+        .iter()
+        .flat_map(|p| [p.x, p.y, p.z])
+        .flat_map(f64::to_le_bytes)
+        .collect();
+    let pops: Vec<u8> = sim
+        .lattice
+        .populations()
+        .iter()
+        .flat_map(|v| v.to_le_bytes())
+        .collect();
+    let hist = postcard::to_allocvec(sim.capsule.membrane.history()).map_err(out_err)?;
+    let fingerprint = io::digest(&[&pos, &hist, &pops]);
     let summary = serde_json::json!({
+        "final_state_xxh64": fingerprint,
         "scene": sim.scene,
         "lattice": sim.units,
         "final": {"kt": last.kt, "D_xy": last.d_xy, "theta": last.theta, "volume": last.volume, "area": last.area},
@@ -299,17 +402,30 @@ fn write_summary(sim: &Simulation, samples: &[Sample], wall: f64, out: &Path) ->
         },
     });
     let mut plot = Plot::new(
-        format!("D_xy, Ca = {}, V = {}, eta = {}, Eb = {}", sim.scene.physics.ca, sim.scene.physics.v, sim.scene.physics.eta, sim.scene.physics.eb),
+        format!(
+            "D_xy, Ca = {}, V = {}, eta = {}, Eb = {}",
+            sim.scene.physics.ca, sim.scene.physics.v, sim.scene.physics.eta, sim.scene.physics.eb
+        ),
         "kt",
         "D_xy",
     )
-    .with(Series::line("this run", samples.iter().map(|s| (s.kt, s.d_xy)).collect()));
+    .with(Series::line(
+        "this run",
+        samples.iter().map(|s| (s.kt, s.d_xy)).collect(),
+    ));
     let p = &sim.scene.physics;
     if let Some((name, curve)) = reference::matching(p.ca, p.v, p.eta, p.eb) {
         plot = plot.with(Series::points(name, curve));
     }
-    plot.write_svg(&out.join("d_xy.svg")).map_err(RunError::Output)?;
-    io::atomic_write(&out.join("summary.json"), serde_json::to_string_pretty(&summary).map_err(out_err)?.as_bytes()).map_err(out_err)?;
+    plot.write_svg(&out.join("d_xy.svg"))
+        .map_err(RunError::Output)?;
+    io::atomic_write(
+        &out.join("summary.json"),
+        serde_json::to_string_pretty(&summary)
+            .map_err(out_err)?
+            .as_bytes(),
+    )
+    .map_err(out_err)?;
     Ok(())
 }
 
@@ -327,13 +443,20 @@ impl Progress {
         let bar = (tty && !quiet).then(|| {
             let b = indicatif::ProgressBar::new(total);
             b.set_style(
-                indicatif::ProgressStyle::with_template("{bar:40} {pos}/{len} steps  {msg}  ETA {eta}")
-                    .expect("valid template"),
+                indicatif::ProgressStyle::with_template(
+                    "{bar:40} {pos}/{len} steps  {msg}  ETA {eta}",
+                )
+                .expect("valid template"),
             );
             b.set_position(start);
             b
         });
-        Progress { bar, total, next_log: std::cell::Cell::new(start + total / 20), quiet }
+        Progress {
+            bar,
+            total,
+            next_log: std::cell::Cell::new(start + total / 20),
+            quiet,
+        }
     }
     fn update(&self, step: u64, mlups: f64, d: Real) {
         if let Some(b) = &self.bar {
@@ -342,7 +465,11 @@ impl Progress {
                 b.set_message(format!("{mlups:.1} MLUPS  D = {d:.4}"));
             }
         } else if !self.quiet && step >= self.next_log.get() {
-            eprintln!("step {step}/{} ({:.0} %)  {mlups:.1} MLUPS  D_xy = {d:.4}", self.total, 100.0 * step as f64 / self.total as f64);
+            eprintln!(
+                "step {step}/{} ({:.0} %)  {mlups:.1} MLUPS  D_xy = {d:.4}",
+                self.total,
+                100.0 * step as f64 / self.total as f64
+            );
             self.next_log.set(step + (self.total / 20).max(1));
         }
     }

@@ -225,3 +225,13 @@ mod tests {
         assert_eq!(parent_dir(Path::new("a/x.bin")), Path::new("a"));
     }
 }
+
+/// XXH64 of a sequence of byte slices, as 16 hex digits: a fingerprint of a final state that
+/// two runs can compare for byte identity.
+pub fn digest(parts: &[&[u8]]) -> String {
+    let mut h = hash::Xxh64::new(0);
+    for p in parts {
+        h.update(p);
+    }
+    format!("{:016x}", h.finish())
+}

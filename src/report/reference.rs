@@ -3,11 +3,36 @@
 
 /// (name, Ca, Eb, CSV text) of each embedded curve; all are V = 1, η = 0.
 const CURVES: &[(&str, f64, f64, &str)] = &[
-    ("Ramanujan & Pozrikidis 1998", 0.025, 0.0, include_str!("../../reference-data/rp1998_nh_lambda1_ca0.025.csv")),
-    ("Ramanujan & Pozrikidis 1998", 0.05, 0.0, include_str!("../../reference-data/rp1998_nh_lambda1_ca0.05.csv")),
-    ("Ramanujan & Pozrikidis 1998", 0.1, 0.0, include_str!("../../reference-data/rp1998_nh_lambda1_ca0.1.csv")),
-    ("Ramanujan & Pozrikidis 1998", 0.2, 0.0, include_str!("../../reference-data/rp1998_nh_lambda1_ca0.2.csv")),
-    ("Le 2010", 0.05, 0.0375, include_str!("../../reference-data/bending_ca0.05_eb0.0375_le2010.csv")),
+    (
+        "Ramanujan & Pozrikidis 1998",
+        0.025,
+        0.0,
+        include_str!("../../reference-data/rp1998_nh_lambda1_ca0.025.csv"),
+    ),
+    (
+        "Ramanujan & Pozrikidis 1998",
+        0.05,
+        0.0,
+        include_str!("../../reference-data/rp1998_nh_lambda1_ca0.05.csv"),
+    ),
+    (
+        "Ramanujan & Pozrikidis 1998",
+        0.1,
+        0.0,
+        include_str!("../../reference-data/rp1998_nh_lambda1_ca0.1.csv"),
+    ),
+    (
+        "Ramanujan & Pozrikidis 1998",
+        0.2,
+        0.0,
+        include_str!("../../reference-data/rp1998_nh_lambda1_ca0.2.csv"),
+    ),
+    (
+        "Le 2010",
+        0.05,
+        0.0375,
+        include_str!("../../reference-data/bending_ca0.05_eb0.0375_le2010.csv"),
+    ),
 ];
 
 /// Parses `kt,D` rows, skipping `#` comments and the header.

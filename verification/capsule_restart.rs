@@ -1,0 +1,96 @@
+//! Checkpoint and resume: a run stopped at an arbitrary step (not on a checkpoint) and resumed
+//! from its last checkpoint ends with a final state (capsule nodes, SLS history, lattice
+//! populations) byte-identical to the uninterrupted run, and the same time series; a
+//! checkpoint of another scene, a truncated checkpoint and a finished folder are refused with a
+//! clear error, nothing overwritten. Every physics option is on (V ≠ 1, SLS, bending), with
+//! the walls-only protocol so the stop happens after the restored step. Exact: tolerance zero.
+
+use capsule_lbm::run::{resume, run, RunOptions};
+use capsule_lbm::scene::Scene;
+use std::path::PathBuf;
+
+const SCENE: &str = "[capsule]\nradius = 4.0\nmesh_level = 2\n[physics]\nCa = 0.1\nV = 3.0\neta = 2.0\nG = 20.0\nEb = 0.02\n[protocol]\nshear_kt = 0.06\nrecovery_kt = 0.03\nstart = \"walls\"\n[numerics]\ntau = 1.0\n[output]\nsample_every_kt = 0.005\ncheckpoint_every_kt = 0.02\n";
+
+fn dir(name: &str) -> PathBuf {
+    let d = PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target/verification/capsule_restart")
+        .join(name);
+    let _ = std::fs::remove_dir_all(&d);
+    d
+}
+
+fn summary(d: &PathBuf) -> serde_json::Value {
+    serde_json::from_str(&std::fs::read_to_string(d.join("summary.json")).unwrap()).unwrap()
+}
+
+#[test]
+fn resume_is_byte_identical_and_bad_checkpoints_are_refused() {
+    let scene = Scene::from_toml(SCENE).unwrap();
+    let quiet = RunOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let a = dir("uninterrupted");
+    run(&scene, &a, &quiet).unwrap();
+
+    let b = dir("interrupted");
+    let total = summary(&a)["cost"]["steps"].as_u64().unwrap();
+    let stop = total * 5 / 9; // after the second checkpoint, between checkpoints
+    let err = run(
+        &scene,
+        &b,
+        &RunOptions {
+            stop_after: Some(stop),
+            quiet: true,
+        },
+    )
+    .unwrap_err();
+    assert!(err.to_string().contains("stopped after"), "{err}");
+    // A second `run` into the same folder is refused: the run in progress is not overwritten.
+    let again = run(&scene, &b, &quiet).unwrap_err().to_string();
+    assert!(again.contains("resume"), "{again}");
+    resume(&b, &quiet).unwrap();
+
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert_eq!(
+        sa["final_state_xxh64"], sb["final_state_xxh64"],
+        "final states differ"
+    );
+    let ta = std::fs::read(a.join("timeseries.csv")).unwrap();
+    let tb = std::fs::read(b.join("timeseries.csv")).unwrap();
+    assert!(ta == tb, "time series differ");
+
+    // A finished folder is refused by both commands.
+    assert!(run(&scene, &a, &quiet)
+        .unwrap_err()
+        .to_string()
+        .contains("finished"));
+    assert!(resume(&a, &quiet)
+        .unwrap_err()
+        .to_string()
+        .contains("finished"));
+
+    // A checkpoint of another scene is refused, naming it.
+    let c = dir("foreign");
+    let _ = run(
+        &scene,
+        &c,
+        &RunOptions {
+            stop_after: Some(stop),
+            quiet: true,
+        },
+    );
+    let other = Scene::from_toml(&SCENE.replace("Ca = 0.1", "Ca = 0.2")).unwrap();
+    std::fs::write(c.join("scene.toml"), other.to_toml()).unwrap();
+    let e = resume(&c, &quiet).unwrap_err().to_string();
+    assert!(e.contains("different scene") || e.contains("scene"), "{e}");
+
+    // A truncated checkpoint is refused and left as it was.
+    std::fs::write(c.join("scene.toml"), scene.to_toml()).unwrap();
+    let ck = c.join("checkpoint.bin");
+    let bytes = std::fs::read(&ck).unwrap();
+    std::fs::write(&ck, &bytes[..bytes.len() / 2]).unwrap();
+    let e = resume(&c, &quiet).unwrap_err().to_string();
+    assert!(e.contains("checkpoint.bin"), "{e}");
+    assert_eq!(std::fs::read(&ck).unwrap().len(), bytes.len() / 2);
+}
