@@ -85,27 +85,50 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
         // Cells 1..nx-1 need no wrap in x: full chunks, then one chunk flush with the end that
         // may overlap the previous one (recomputing a cell from the same inputs writes the same
         // bits). Only the two face cells take the scalar path.
+        let ptrs = RowPtrs {
+            src: std::array::from_fn(|i| {
+                src.as_ptr()
+                    .wrapping_offset(rs.base[i] as isize - rs.shift[i])
+            }),
+            dst: std::array::from_fn(|i| out.0.wrapping_add(i * n + row0)),
+            corr: rs.corr,
+        };
+        let wall = rs.corr.iter().any(|c| *c != 0.0);
+        let run = |x: usize| {
+            if wall {
+                chunk::<FORCE, FIELD, GUO, true>(
+                    &ptrs,
+                    row0 + x,
+                    x,
+                    fx,
+                    fy,
+                    fz,
+                    field,
+                    s_nu,
+                    &rates,
+                )
+            } else {
+                chunk::<FORCE, FIELD, GUO, false>(
+                    &ptrs,
+                    row0 + x,
+                    x,
+                    fx,
+                    fy,
+                    fz,
+                    field,
+                    s_nu,
+                    &rates,
+                )
+            }
+        };
         scalar(0);
         let mut x = 1;
         while x + LANES < nx {
-            chunk::<FORCE, FIELD, GUO>(src, rs, row0, x, fx, fy, fz, field, s_nu, &rates, out, n);
+            run(x);
             x += LANES;
         }
         if x < nx - 1 {
-            chunk::<FORCE, FIELD, GUO>(
-                src,
-                rs,
-                row0,
-                nx - 1 - LANES,
-                fx,
-                fy,
-                fz,
-                field,
-                s_nu,
-                &rates,
-                out,
-                n,
-            );
+            run(nx - 1 - LANES);
         }
         scalar(nx - 1);
     };
@@ -121,12 +144,19 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
 /// Lattices smaller than this are swept on one thread.
 pub const PARALLEL_MIN_CELLS: usize = 32 * 1024;
 
+/// Per-row pointers of the vector path: the source of population i for cell x of the row is
+/// `src[i] + x`, its destination `dst[i] + x`.
+struct RowPtrs {
+    src: [*const Real; Q],
+    dst: [*mut Real; Q],
+    corr: [Real; Q],
+}
+
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
-fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool>(
-    src: &[Real],
-    rs: &super::lattice::RowSources,
-    row0: usize,
+fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool, const WALL: bool>(
+    p: &RowPtrs,
+    c: usize,
     x: usize,
     fx: &[Real],
     fy: &[Real],
@@ -134,20 +164,16 @@ fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool>(
     field: &[Real],
     s_nu: Real,
     rates: &Rates,
-    out: OutPtr,
-    n: usize,
 ) {
     type V = Lanes<LANES>;
-    let c = row0 + x;
-    // Bounds: the row's source rows and the fields hold cells row0..row0+nx, and the caller
-    // keeps 1 <= x and x + LANES < nx, so every shifted read x - shift ∈ [0, nx) is in range.
+    // Bounds: the caller keeps 1 <= x and x + LANES < nx, so every shifted read x - shift of
+    // the row's source rows lies in [0, nx), and c..c+LANES are cells of this row.
     debug_assert!(x >= 1);
     let mut f = [V::splat(0.0); Q];
     for i in 0..Q {
-        let s0 = (rs.base[i] as isize + x as isize - rs.shift[i]) as usize;
-        debug_assert!(s0 + LANES <= src.len());
         // SAFETY: see the bound above.
-        f[i] = unsafe { V::load_ptr(src.as_ptr().add(s0)) } + V::splat(rs.corr[i]);
+        let v = unsafe { V::load_ptr(p.src[i].wrapping_add(x)) };
+        f[i] = if WALL { v + V::splat(p.corr[i]) } else { v };
     }
     // SAFETY: force and viscosity fields have one value per cell and c + LANES <= cells.
     let force = if FORCE {
@@ -168,7 +194,7 @@ fn chunk<const FORCE: bool, const FIELD: bool, const GUO: bool>(
     };
     collide::<V, GUO>(&mut f, force, s, rates);
     for (i, v) in f.iter().enumerate() {
-        // SAFETY: as in the row loop: cells c..c+LANES belong to this row only.
-        unsafe { v.store_ptr(out.0.add(i * n + c)) };
+        // SAFETY: cells c..c+LANES belong to this row only (rows write disjoint cells).
+        unsafe { v.store_ptr(p.dst[i].wrapping_add(x)) };
     }
 }
