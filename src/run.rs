@@ -3,8 +3,8 @@
 //! plot. `run` starts a new output folder; `resume` continues from its last checkpoint and
 //! ends byte-identical to a run that was never interrupted.
 //!
-//! Output folder: `scene.toml` (the resolved scene), `timeseries.csv`, `checkpoint.bin`,
-//! `summary.json`, `d_xy.svg`, and with `vtk_every_kt > 0` `capsule_*.vtp`, `fluid_*.vti`,
+//! Output folder: `scene.toml` (the resolved scene), `timeseries.csv`, `checkpoint.bin`
+//! (while the run is unfinished), `summary.json`, `d_xy.svg`, and with `vtk_every_kt > 0` `capsule_*.vtp`, `fluid_*.vti`,
 //! `capsule.pvd`, `fluid.pvd`.
 
 use crate::coupling::Window;
@@ -278,6 +278,8 @@ fn drive(
     progress.finish();
     let wall = secs0 + t0.elapsed().as_secs_f64();
     write_summary(&sim, &samples, wall, out)?;
+    // A finished run cannot be resumed: its checkpoint (the whole lattice) is only bulk now.
+    let _ = std::fs::remove_file(out.join("checkpoint.bin"));
     Ok(out.join("d_xy.svg"))
 }
 
