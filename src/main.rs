@@ -37,6 +37,19 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Reports: `convergence` (paper Fig. 3; `--tier quick` or `full`).
+    Report {
+        /// Which report: `convergence`.
+        what: String,
+        /// `quick` (coarse, about a minute) or `full` (the paper's resolutions, many hours).
+        #[arg(long, default_value = "quick")]
+        tier: String,
+        /// Output folder (finished runs in it are reused).
+        #[arg(long, default_value = "reports/convergence")]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Continues an interrupted run from its last checkpoint.
     Resume {
         /// The run's output folder.
@@ -83,6 +96,12 @@ fn main() {
                 .map(|plot| println!("plot: {}", plot.display()))
                 .map_err(|e| e.to_string())
         }),
+        Cmd::Report {
+            what,
+            tier,
+            out,
+            quiet,
+        } => report(&what, &tier, &out, quiet),
         Cmd::Resume { dir, quiet } => {
             let opts = RunOptions {
                 quiet,
@@ -102,6 +121,32 @@ fn main() {
     if let Err(e) = res {
         eprintln!("error: {e}");
         std::process::exit(1);
+    }
+}
+
+fn report(what: &str, tier: &str, out: &std::path::Path, quiet: bool) -> Result<(), String> {
+    use capsule_lbm::report::convergence::{self, Tier};
+    let tier = match tier {
+        "quick" => Tier::Quick,
+        "full" => Tier::Full,
+        t => return Err(format!("--tier `{t}`: expected `quick` or `full`")),
+    };
+    match what {
+        "convergence" => {
+            let studies = convergence::report(tier, out, quiet)?;
+            for s in &studies {
+                match &s.richardson {
+                    Some(r) => println!(
+                        "{}: order {:.2}, Richardson D = {:.5}",
+                        s.name, r.order, r.d_extrapolated
+                    ),
+                    None => println!("{}: {}", s.name, s.note),
+                }
+            }
+            println!("report: {}", out.join("convergence.md").display());
+            Ok(())
+        }
+        w => Err(format!("unknown report `{w}`: expected `convergence`")),
     }
 }
 

@@ -1,4 +1,5 @@
 //! Plots and tables: a leaf. No physics module imports this one.
 
+pub mod convergence;
 pub mod plot;
 pub mod reference;

@@ -1,0 +1,257 @@
+//! `capsule report convergence` (paper Fig. 3): the steady deformation of the paper's
+//! convergence capsule (Ca = 0.05, η = 10, i.e. μ_s = 10 μ_a a at V = 1, G = 50) under mesh
+//! refinement at a fixed lattice and under lattice refinement (capsule radius in nodes) at a
+//! fixed mesh, with observed orders, Richardson estimates and the error against the cost.
+//!
+//! Each run lives in its own folder under the report folder; a finished run (its
+//! `summary.json` exists) is read, not run again, so an interrupted report resumes. The full
+//! tier is the paper's study (levels 3, 4, 5 at a = 12.5; a = 7.5, 10, 12.5, 15 at level 4);
+//! the quick tier is a coarse copy that runs in about a minute.
+
+use crate::report::plot::{Plot, Series};
+use crate::run::{self, RunOptions};
+use crate::scene::Scene;
+use crate::Real;
+use serde::Serialize;
+use std::path::Path;
+
+/// Which study.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Tier {
+    Quick,
+    Full,
+}
+
+/// One run of a study.
+#[derive(Clone, Debug, Serialize)]
+pub struct Point {
+    pub radius: Real,
+    pub mesh_level: u32,
+    /// The refinement parameter: 1/a for the lattice study, 2^−level for the mesh study.
+    pub h: Real,
+    pub d_stop: Real,
+    pub theta_stop: Real,
+    pub cell_updates: Real,
+    pub wall_seconds: Real,
+}
+
+/// The Richardson fit D(h) = D∞ + C h^p through the three finest points.
+#[derive(Clone, Debug, Serialize)]
+pub struct Richardson {
+    pub order: Real,
+    pub d_extrapolated: Real,
+}
+
+#[derive(Clone, Debug, Serialize)]
+pub struct Study {
+    pub name: String,
+    pub points: Vec<Point>,
+    /// `None` where the differences are not monotone (not in the asymptotic range); `note`
+    /// says so.
+    pub richardson: Option<Richardson>,
+    pub note: String,
+}
+
+/// Fits D = D∞ + C h^p through three points with h1 > h2 > h3 (any ratios) by bisection on p.
+pub fn richardson(h: [Real; 3], d: [Real; 3]) -> Option<Richardson> {
+    let (d12, d23) = (d[0] - d[1], d[1] - d[2]);
+    if d12 == 0.0 || d23 == 0.0 || d12.signum() != d23.signum() {
+        return None;
+    }
+    let target = d12 / d23;
+    let g = |p: Real| (h[0].powf(p) - h[1].powf(p)) / (h[1].powf(p) - h[2].powf(p)) - target;
+    let (mut lo, mut hi) = (0.05, 8.0);
+    if g(lo).signum() == g(hi).signum() {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if g(mid).signum() == g(lo).signum() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    let p = 0.5 * (lo + hi);
+    let c = d12 / (h[0].powf(p) - h[1].powf(p));
+    Some(Richardson {
+        order: p,
+        d_extrapolated: d[2] - c * h[2].powf(p),
+    })
+}
+
+fn scene(radius: Real, level: u32, tau: Real, shear_kt: Real) -> Scene {
+    let text = format!(
+        "[capsule]\nradius = {radius}\nmesh_level = {level}\n[physics]\nCa = 0.05\nV = 1.0\neta = 10.0\nG = 50.0\n[protocol]\nshear_kt = {shear_kt}\nrecovery_kt = 0.0\n[numerics]\ntau = {tau}\n[output]\ncheckpoint_every_kt = 0.5\n"
+    );
+    Scene::from_toml(&text).expect("the convergence scenes are valid")
+}
+
+fn point(
+    out: &Path,
+    radius: Real,
+    level: u32,
+    h: Real,
+    tau: Real,
+    kt: Real,
+    quiet: bool,
+) -> Result<Point, String> {
+    let dir = out.join(format!("a{radius}_level{level}"));
+    let summary = dir.join("summary.json");
+    if !summary.exists() {
+        let opts = RunOptions {
+            quiet,
+            ..Default::default()
+        };
+        let sc = scene(radius, level, tau, kt);
+        let res = if dir.join("checkpoint.bin").exists() {
+            run::resume(&dir, &opts)
+        } else {
+            run::run(&sc, &dir, &opts)
+        };
+        res.map_err(|e| format!("{}: {e}", dir.display()))?;
+    }
+    let v: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&summary).map_err(|e| e.to_string())?)
+            .map_err(|e| e.to_string())?;
+    let f = |p: &str| {
+        v.pointer(p)
+            .and_then(|x| x.as_f64())
+            .ok_or(format!("{}: no {p}", summary.display()))
+    };
+    Ok(Point {
+        radius,
+        mesh_level: level,
+        h,
+        d_stop: f("/at_stop/D_xy")?,
+        theta_stop: f("/at_stop/theta")?,
+        cell_updates: f("/cost/cell_updates")?,
+        wall_seconds: f("/cost/wall_seconds")?,
+    })
+}
+
+fn study(name: &str, points: Vec<Point>) -> Study {
+    let n = points.len();
+    let (richardson, note) = if n >= 3 {
+        let h = [points[n - 3].h, points[n - 2].h, points[n - 1].h];
+        let d = [
+            points[n - 3].d_stop,
+            points[n - 2].d_stop,
+            points[n - 1].d_stop,
+        ];
+        match richardson(h, d) {
+            Some(r) => (Some(r), "Richardson fit through the three finest runs".to_string()),
+            None => (None, "the three finest runs are not monotone in h: not in the asymptotic range, no order".to_string()),
+        }
+    } else {
+        (None, format!("{n} runs: an order needs three"))
+    };
+    Study {
+        name: name.into(),
+        points,
+        richardson,
+        note,
+    }
+}
+
+/// Runs (or reads) both studies and writes `convergence.json`, `convergence.md` and the plots
+/// into `out`.
+pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let (levels, fixed_a, radii, fixed_level, tau, kt) = match tier {
+        Tier::Full => (
+            vec![3u32, 4, 5],
+            12.5,
+            vec![7.5, 10.0, 12.5, 15.0],
+            4u32,
+            1.0,
+            5.0,
+        ),
+        Tier::Quick => (vec![1u32, 2, 3], 4.0, vec![4.0, 5.0, 6.0], 2u32, 1.5, 1.0),
+    };
+    let mut mesh = Vec::new();
+    for &l in &levels {
+        mesh.push(point(
+            out,
+            fixed_a,
+            l,
+            0.5f64.powi(l as i32),
+            tau,
+            kt,
+            quiet,
+        )?);
+    }
+    let mut lattice = Vec::new();
+    for &a in &radii {
+        lattice.push(point(out, a, fixed_level, 1.0 / a, tau, kt, quiet)?);
+    }
+    let studies = vec![
+        study("mesh (fixed lattice)", mesh),
+        study("lattice (fixed mesh)", lattice),
+    ];
+    let mut md =
+        String::from("# Convergence (paper Fig. 3): Ca = 0.05, eta = 10, G = 50, V = 1\n\n");
+    md.push_str(&format!(
+        "Tier: {tier:?}; D at the end of the shear phase (kt = {kt}).\n\n"
+    ));
+    let mut cost_plot =
+        Plot::new("Error against cost", "wall seconds", "|D - D_Richardson|").log_log();
+    for s in &studies {
+        md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | cell updates | wall s |\n|---|---|---|---|---|---|\n", s.name));
+        for p in &s.points {
+            md.push_str(&format!(
+                "| {} | {} | {:.5} | {:.4} | {:.3e} | {:.1} |\n",
+                p.radius, p.mesh_level, p.d_stop, p.theta_stop, p.cell_updates, p.wall_seconds
+            ));
+        }
+        match &s.richardson {
+            Some(r) => md.push_str(&format!(
+                "\nObserved order {:.2}; Richardson estimate D = {:.5}. {}\n\n",
+                r.order, r.d_extrapolated, s.note
+            )),
+            None => md.push_str(&format!("\n{}\n\n", s.note)),
+        }
+        let slug = if s.name.starts_with("mesh") {
+            "mesh"
+        } else {
+            "lattice"
+        };
+        Plot::new(format!("Convergence, {}", s.name), "h", "D_xy at the stop")
+            .with(Series::points(
+                "runs",
+                s.points.iter().map(|p| (p.h, p.d_stop)).collect(),
+            ))
+            .write_svg(&out.join(format!("convergence_{slug}.svg")))?;
+        if let Some(r) = &s.richardson {
+            cost_plot = cost_plot.with(Series::points(
+                s.name.clone(),
+                s.points
+                    .iter()
+                    .map(|p| (p.wall_seconds, (p.d_stop - r.d_extrapolated).abs()))
+                    .collect(),
+            ));
+        }
+    }
+    cost_plot.write_svg(&out.join("error_vs_cost.svg"))?;
+    std::fs::write(out.join("convergence.md"), md).map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("convergence.json"),
+        serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(studies)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn richardson_recovers_a_known_law() {
+        let law = |h: Real| 0.3 + 0.7 * h.powf(1.7);
+        let h = [0.4, 0.23, 0.1];
+        let r = richardson(h, [law(h[0]), law(h[1]), law(h[2])]).unwrap();
+        assert!((r.order - 1.7).abs() < 1e-9 && (r.d_extrapolated - 0.3).abs() < 1e-12);
+        assert!(richardson(h, [0.3, 0.5, 0.4]).is_none());
+    }
+}

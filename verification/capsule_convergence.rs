@@ -1,0 +1,56 @@
+//! Convergence (paper Fig. 3): `capsule report convergence` on the paper's convergence capsule
+//! (Ca = 0.05, η = 10, G = 50). Quick tier: mesh levels 1–3 at a = 4 and a = 4, 5, 6 at level
+//! 2, kt = 1 (about 20 s). Measured: mesh study D = 0.17748, 0.18313, 0.18503, observed order
+//! 1.57, Richardson D = 0.18599; the lattice study at this coarse a is not monotone (0.18313,
+//! 0.18375, 0.18275: the level-2 mesh is coarser than the lattice at a = 6), which the report
+//! says instead of giving an order. Full tier (`#[ignore]`): the paper's levels 3–5 at
+//! a = 12.5 and a = 7.5–15 at level 4, kt = 5 — many hours here.
+
+use crate::common::sig;
+use capsule_lbm::report::convergence::{report, Tier};
+use std::path::PathBuf;
+
+fn out(tier: &str) -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR"))
+        .join("target/verification/capsule_convergence")
+        .join(tier)
+}
+
+#[test]
+fn convergence_report_quick() {
+    let dir = out("quick");
+    let _ = std::fs::remove_dir_all(&dir);
+    let studies = report(Tier::Quick, &dir, true).unwrap();
+    let mesh = &studies[0];
+    let r = mesh
+        .richardson
+        .as_ref()
+        .expect("the mesh study converges monotonically");
+    // Measured order 1.57 from levels 1-3; band for a first-to-second-order membrane scheme.
+    assert!((1.2..2.2).contains(&r.order), "mesh order {}", r.order);
+    // The differences shrink with refinement (measured 5.7e-3 then 1.9e-3).
+    let d: Vec<f64> = mesh.points.iter().map(|p| p.d_stop).collect();
+    assert!((d[2] - d[1]).abs() < (d[1] - d[0]).abs());
+    assert!(dir.join("convergence.md").exists() && dir.join("error_vs_cost.svg").exists());
+    insta::assert_json_snapshot!(
+        "convergence_quick",
+        studies
+            .iter()
+            .map(|s| serde_json::json!({
+                "study": s.name,
+                "D": s.points.iter().map(|p| sig(p.d_stop, 4)).collect::<Vec<_>>(),
+                "order": s.richardson.as_ref().map(|r| sig(r.order, 3)),
+                "D_richardson": s.richardson.as_ref().map(|r| sig(r.d_extrapolated, 4)),
+            }))
+            .collect::<Vec<_>>()
+    );
+}
+
+#[test]
+#[ignore = "full tier: the paper's convergence study, many hours; `capsule report convergence --tier full`"]
+fn convergence_report_full() {
+    let studies = report(Tier::Full, &out("full"), false).unwrap();
+    for s in &studies {
+        assert!(s.richardson.is_some(), "{}: {}", s.name, s.note);
+    }
+}
