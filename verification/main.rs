@@ -6,6 +6,7 @@
 mod capsule_common;
 mod capsule_convergence;
 mod capsule_elastic;
+mod capsule_observer;
 mod capsule_protocol;
 mod capsule_restart;
 mod common;
