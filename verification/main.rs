@@ -3,12 +3,14 @@
 //! --ignored`). Each writes its plots to `target/verification/<case>/` and snapshots its key
 //! numbers with insta (rounded, so round-off stays out of the snapshots).
 
+mod capsule_bending;
 mod capsule_common;
 mod capsule_convergence;
 mod capsule_elastic;
 mod capsule_observer;
 mod capsule_protocol;
 mod capsule_restart;
+mod capsule_sls;
 mod common;
 mod helfrich;
 mod ibm_identities;
