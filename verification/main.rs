@@ -11,6 +11,7 @@ mod capsule_observer;
 mod capsule_protocol;
 mod capsule_restart;
 mod capsule_sls;
+mod capsule_viscosity_ratio;
 mod common;
 mod helfrich;
 mod ibm_identities;
