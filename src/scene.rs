@@ -334,6 +334,21 @@ impl Scene {
             1.0,
             true,
         )?;
+        // The capsule, with the delta kernel's support on both sides and room to deform, must
+        // fit between the walls and in the periodic directions.
+        for (i, axis) in ["x", "y", "z"].iter().enumerate() {
+            let extent = self.domain.size_radii[i] * c.radius;
+            let needed = 2.0 * c.radius + 8.0;
+            if extent < needed {
+                return Err(SceneError::Field {
+                    field: format!("domain.size_radii ({axis})"),
+                    value: self.domain.size_radii[i].to_string(),
+                    bound: format!(
+                        "the box ({extent:.1} nodes) must hold the capsule's diameter plus 8 nodes ({needed:.1})"
+                    ),
+                });
+            }
+        }
         Ok(())
     }
 

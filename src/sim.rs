@@ -279,7 +279,7 @@ impl Simulation {
         if drift > self.scene.output.max_volume_drift {
             return Err(unstable(
                 "volume drift |V/V0 - 1|",
-                format!("{drift:.4}"),
+                format!("{drift:.3e}"),
                 "capsule".into(),
                 format!("{}", self.scene.output.max_volume_drift),
             ));

@@ -10,17 +10,15 @@
 //!   out-of-range Ca, an unknown key, a V so small that the inner τ is within 1e-5 of ½, an Re
 //!   whose wall speed exceeds Mach 0.1; the binary `capsule check` exits non-zero with the field
 //!   on stderr.
-//! - **A capsule that does not fit the box** is NOT refused by the scene's validation (a bug
-//!   in `src/`, reported): along x it stops at step 0 with the coupling's span error (asserted
-//!   here, as the present behaviour), along y (between the walls) it runs silently. The
-//!   required behaviour is the `#[ignore]`d test `capsule_that_does_not_fit_is_refused`.
+//! - **A capsule that does not fit the box** (its diameter plus 8 nodes for the kernel's
+//!   support and the deformation, along any axis) is refused by the scene's validation,
+//!   naming `domain.size_radii` and the axis.
 //! No tolerances: these are exact statements. Run time: well under a second.
 
 use crate::common::{out_dir, sig};
 use capsule_lbm::run::{run, RunOptions};
 use capsule_lbm::scene::Scene;
 use capsule_lbm::sim::Simulation;
-
 
 const COARSE: &str = "[capsule]\nradius = 6.0\nmesh_level = 3\n[protocol]\nshear_kt = 0.5\nrecovery_kt = 0.0\n[numerics]\ntau = 1.5\n";
 
@@ -33,7 +31,9 @@ fn run_to_failure(toml: &str, name: &str) -> (String, Vec<Vec<f64>>) {
         quiet: true,
         ..Default::default()
     };
-    let err = run(&scene, &dir, &opts).expect_err("this scene must blow up").to_string();
+    let err = run(&scene, &dir, &opts)
+        .expect_err("this scene must blow up")
+        .to_string();
     let text = std::fs::read_to_string(dir.join("timeseries.csv")).expect("time series kept");
     let mut lines = text.lines();
     let header = lines.next().unwrap();
@@ -43,11 +43,17 @@ fn run_to_failure(toml: &str, name: &str) -> (String, Vec<Vec<f64>>) {
             l.split(',')
                 .enumerate()
                 .filter(|(i, _)| *i != 2) // the phase name
-                .map(|(_, v)| v.parse::<f64>().unwrap_or_else(|e| panic!("row `{l}`: {e}")))
+                .map(|(_, v)| {
+                    v.parse::<f64>()
+                        .unwrap_or_else(|e| panic!("row `{l}`: {e}"))
+                })
                 .collect()
         })
         .collect();
-    assert!(rows.iter().all(|r| r.len() == 10), "rows of the wrong width");
+    assert!(
+        rows.iter().all(|r| r.len() == 10),
+        "rows of the wrong width"
+    );
     assert!(text.ends_with('\n'), "last row cut short");
     (err, rows)
 }
@@ -108,8 +114,14 @@ fn bad_scene_input_is_refused_by_name() {
         refused("[physics]\nCa = 3.0\n", "physics.Ca"),
         refused("[physics]\nCa = -0.05\n", "physics.Ca"),
         refused("[physics]\nCa = 0.05\nKa = 1.0\n", "Ka"),
-        refused("[capsule]\nradius = 6.0\n[physics]\nV = 0.01\n[numerics]\ntau = 0.5001\n", "physics.V"),
-        refused("[capsule]\nradius = 6.0\n[physics]\nRe = 10.0\n[numerics]\ntau = 1.5\n", "physics.Re"),
+        refused(
+            "[capsule]\nradius = 6.0\n[physics]\nV = 0.01\n[numerics]\ntau = 0.5001\n",
+            "physics.V",
+        ),
+        refused(
+            "[capsule]\nradius = 6.0\n[physics]\nRe = 10.0\n[numerics]\ntau = 1.5\n",
+            "physics.Re",
+        ),
     ];
     for m in &msgs {
         eprintln!("{m}");
@@ -120,13 +132,25 @@ fn bad_scene_input_is_refused_by_name() {
     let dir = out_dir("capsule_observer").join("refused");
     let _ = std::fs::remove_dir_all(&dir);
     let scene = Scene::from_toml("[physics]\nCa = 3.0\n").unwrap();
-    let e = run(&scene, &dir, &RunOptions { quiet: true, ..Default::default() }).unwrap_err();
+    let e = run(
+        &scene,
+        &dir,
+        &RunOptions {
+            quiet: true,
+            ..Default::default()
+        },
+    )
+    .unwrap_err();
     assert!(e.to_string().contains("physics.Ca"), "{e}");
     assert!(!dir.join("timeseries.csv").exists());
 
     // The binary: non-zero exit, the field on stderr.
     let file = out_dir("capsule_observer").join("bad_re.toml");
-    std::fs::write(&file, "[capsule]\nradius = 6.0\n[physics]\nRe = 10.0\n[numerics]\ntau = 1.5\n").unwrap();
+    std::fs::write(
+        &file,
+        "[capsule]\nradius = 6.0\n[physics]\nRe = 10.0\n[numerics]\ntau = 1.5\n",
+    )
+    .unwrap();
     let out = std::process::Command::new(env!("CARGO_BIN_EXE_capsule"))
         .args(["check", file.to_str().unwrap(), "--time-steps", "0"])
         .output()
@@ -139,27 +163,14 @@ fn bad_scene_input_is_refused_by_name() {
     insta::assert_json_snapshot!("bad_input_messages", msgs);
 }
 
-/// Present behaviour (see the module doc): a capsule wider than the box along x is accepted
-/// by validation and stops at step 0, naming the span but no scene field.
 #[test]
-fn capsule_too_wide_stops_at_step_zero() {
-    let toml = "[capsule]\nradius = 6.0\nmesh_level = 3\n[domain]\nsize_radii = [2.5, 10.0, 8.0]\n[protocol]\nshear_kt = 0.1\nrecovery_kt = 0.0\n[numerics]\ntau = 1.5\n";
-    let scene = Scene::from_toml(toml).unwrap();
-    assert!(scene.validate().is_ok(), "now refused: un-ignore the fit test below");
-    let mut sim = Simulation::new(&scene).unwrap();
-    let e = sim.advance().unwrap_err().to_string();
-    eprintln!("{e}");
-    assert!(e.starts_with("step 0:") && e.contains("spans"), "{e}");
-}
-
-#[test]
-#[ignore = "src bug: Scene::validate does not check that the capsule (plus the kernel's support) fits the box"]
 fn capsule_that_does_not_fit_is_refused() {
     for size in ["[2.5, 10.0, 8.0]", "[10.0, 2.5, 8.0]", "[10.0, 10.0, 2.5]"] {
         refused(
-            &format!("[capsule]\nradius = 6.0\n[domain]\nsize_radii = {size}\n[numerics]\ntau = 1.5\n"),
+            &format!(
+                "[capsule]\nradius = 6.0\n[domain]\nsize_radii = {size}\n[numerics]\ntau = 1.5\n"
+            ),
             "domain.size_radii",
         );
     }
 }
-
