@@ -21,13 +21,30 @@ fn bench(c: &mut Criterion) {
     let mut s = sim();
     let mut g = c.benchmark_group("coupled_step_paper_resolution");
     g.sample_size(10);
-    g.bench_function("interpolate_box", |b| b.iter(|| s.coupling.interpolate(&s.lattice, &mut s.capsule).unwrap()));
-    g.bench_function("membrane_forces_sls_bending", |b| {
-        b.iter(|| s.capsule.membrane.forces_no_update(&s.capsule.positions, 1.0, &mut s.capsule.forces).unwrap())
+    g.bench_function("interpolate_box", |b| {
+        b.iter(|| s.coupling.interpolate(&s.lattice, &mut s.capsule).unwrap())
     });
-    g.bench_function("spread_box", |b| b.iter(|| s.coupling.spread(&mut s.lattice, &s.capsule).unwrap()));
-    g.bench_function("viscosity_field_box", |b| b.iter(|| s.coupling.viscosity(&mut s.lattice, &s.capsule.positions).unwrap()));
-    g.bench_function("lattice_step_force_and_viscosity", |b| b.iter(|| s.lattice.step()));
+    g.bench_function("membrane_forces_sls_bending", |b| {
+        b.iter(|| {
+            s.capsule
+                .membrane
+                .forces_no_update(&s.capsule.positions, 1.0, &mut s.capsule.forces)
+                .unwrap()
+        })
+    });
+    g.bench_function("spread_box", |b| {
+        b.iter(|| s.coupling.spread(&mut s.lattice, &s.capsule).unwrap())
+    });
+    g.bench_function("viscosity_field_box", |b| {
+        b.iter(|| {
+            s.coupling
+                .viscosity(&mut s.lattice, &s.capsule.positions)
+                .unwrap()
+        })
+    });
+    g.bench_function("lattice_step_force_and_viscosity", |b| {
+        b.iter(|| s.lattice.step())
+    });
     g.bench_function("whole_coupled_step", |b| b.iter(|| s.advance().unwrap()));
     g.finish();
 }

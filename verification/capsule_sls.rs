@@ -33,7 +33,11 @@ const GS: [f64; 4] = [5.0, 20.0, 50.0, 200.0];
 const KT: f64 = 2.0;
 
 fn scene(g: f64, radius: f64, level: u32, tau: f64, kt: f64) -> String {
-    let g = if g.is_finite() { format!("{g}") } else { "inf".into() };
+    let g = if g.is_finite() {
+        format!("{g}")
+    } else {
+        "inf".into()
+    };
     format!(
         "[capsule]\nradius = {radius}\nmesh_level = {level}\n[physics]\nCa = 0.1\neta = 10.0\nG = {g}\n[protocol]\nshear_kt = {kt}\nrecovery_kt = 0.0\n[numerics]\ntau = {tau}\n"
     )
@@ -53,7 +57,11 @@ fn fit_limit(rows: &[(f64, f64)]) -> (f64, f64, f64) {
         let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
         let c = sxy / sxx;
         let d_inf = my - c * mx;
-        let res: f64 = x.iter().zip(&y).map(|(a, b)| (d_inf + c * a - b).powi(2)).sum();
+        let res: f64 = x
+            .iter()
+            .zip(&y)
+            .map(|(a, b)| (d_inf + c * a - b).powi(2))
+            .sum();
         if res < best.0 {
             best = (res, d_inf, c, p);
         }
@@ -100,11 +108,18 @@ fn study(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Outcome {
     ));
     plot.write_svg(&out_dir("capsule_sls").join(format!("d_xy_{tier}.svg")))
         .unwrap();
-    Plot::new(format!("|D_G - D_inf| at kt = {kt} ({tier})"), "1/G", "|D_G - D_inf|")
-        .log_log()
-        .with(Series::points("this code", inv_g.into_iter().zip(diffs.clone()).collect()))
-        .write_svg(&out_dir("capsule_sls").join(format!("convergence_{tier}.svg")))
-        .unwrap();
+    Plot::new(
+        format!("|D_G - D_inf| at kt = {kt} ({tier})"),
+        "1/G",
+        "|D_G - D_inf|",
+    )
+    .log_log()
+    .with(Series::points(
+        "this code",
+        inv_g.into_iter().zip(diffs.clone()).collect(),
+    ))
+    .write_svg(&out_dir("capsule_sls").join(format!("convergence_{tier}.svg")))
+    .unwrap();
     Outcome {
         rows,
         d_inf,
@@ -140,7 +155,11 @@ fn sls_to_kelvin_voigt_quick() {
         })
     );
     assert_converges(&o);
-    assert!((ORDER_LO..ORDER_HI).contains(&o.order), "observed order {}", o.order);
+    assert!(
+        (ORDER_LO..ORDER_HI).contains(&o.order),
+        "observed order {}",
+        o.order
+    );
 }
 
 /// Measured at kt = 2: D_G = 0.30405, 0.30449, 0.30479, 0.30497 (G = 5, 20, 50, 200); the fit
@@ -162,10 +181,16 @@ fn kelvin_voigt_is_explicitly_unstable_at_eta_10() {
         if let Err(e) = sim.advance() {
             break e.to_string();
         }
-        assert!(sim.step < 50, "Kelvin-Voigt at eta = 10 now runs: use it as the reference");
+        assert!(
+            sim.step < 50,
+            "Kelvin-Voigt at eta = 10 now runs: use it as the reference"
+        );
     };
     eprintln!("{e}");
-    assert!(e.starts_with("step ") && e.contains("element") && e.contains("inverted"), "{e}");
+    assert!(
+        e.starts_with("step ") && e.contains("element") && e.contains("inverted"),
+        "{e}"
+    );
 }
 
 #[test]

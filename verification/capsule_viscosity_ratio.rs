@@ -68,7 +68,11 @@ fn study(radius: f64, level: u32, tau: f64, small_kt: f64, early_kt: f64, tier: 
         for v in [5.0, 0.2] {
             // V = 0.2 is steady from kt ≈ 0.5 at small Ca (measured D(0.5) = 0.0892,
             // D(3) = 0.0898): half the duration suffices.
-            let kt = if ca == SMALL_CA && v < 1.0 { 0.5 * kt } else { kt };
+            let kt = if ca == SMALL_CA && v < 1.0 {
+                0.5 * kt
+            } else {
+                kt
+            };
             let (sim, samples) = run_scene(&scene(ca, v, radius, level, tau, kt), 0.05);
             let curve = d_curve(&samples);
             let d_end = curve.last().unwrap().1;
