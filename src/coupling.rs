@@ -110,6 +110,15 @@ impl Window {
         }
     }
 
+    /// Does the box cover row (y, z) of a lattice of `dims` (with the periodic wrap in z)?
+    pub fn covers_row(&self, y: usize, z: usize, dims: [usize; 3]) -> bool {
+        let inside = |v: usize, d: usize| {
+            let o = self.origin[d].rem_euclid(dims[d] as i64) as usize;
+            (v + dims[d] - o) % dims[d] < self.size[d]
+        };
+        inside(y, 1) && inside(z, 2)
+    }
+
     fn origin_vec(&self) -> Vector3<Real> {
         Vector3::new(
             self.origin[0] as Real,
@@ -316,6 +325,7 @@ impl Coupling {
                 field[d][c] += fb[d][l];
             }
         });
+        lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));
         self.force_window = Some(w);
         Ok(())
     }
@@ -355,8 +365,12 @@ impl Coupling {
     }
 
     /// Restores the box of the force field after a checkpoint (the lattice's force field
-    /// itself is restored by the caller).
-    pub fn set_force_window(&mut self, w: Option<Window>) {
+    /// values are restored by the caller; this marks the rows they lie on).
+    pub fn set_force_window(&mut self, lattice: &mut Lattice, w: Option<Window>) {
+        let dims = self.dims;
+        if let Some(w) = w {
+            lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));
+        }
         self.force_window = w;
     }
 }

@@ -130,7 +130,8 @@ fn restore(sim: &mut Simulation, st: State) -> Result<(Vec<Sample>, f64), RunErr
             }
         });
     }
-    sim.coupling.set_force_window(st.force_window);
+    sim.coupling
+        .set_force_window(&mut sim.lattice, st.force_window);
     Ok((st.samples, st.wall_seconds))
 }
 

@@ -67,3 +67,44 @@ fn one_and_two_threads_are_bitwise_identical() {
         "1 and 2 threads differ"
     );
 }
+
+#[test]
+fn force_free_rows_are_swept_bitwise_like_the_reference() {
+    // The immersed boundary marks the rows its force box covers; the others are swept without
+    // reading the force arrays, which must give the bits of a sweep that reads zeros.
+    let dims = Dims::new(23, 9, 5);
+    for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
+        let make = || {
+            let mut l = random_box(dims, forcing, true, Boundary::shear(0.003, dims.ny), 7);
+            let f = l.force_mut();
+            for z in 0..dims.nz {
+                for y in 0..dims.ny {
+                    if !((2..5).contains(&y) && (1..3).contains(&z)) {
+                        for x in 0..dims.nx {
+                            let c = dims.cell(x, y, z);
+                            for comp in f.iter_mut() {
+                                comp[c] = 0.0;
+                            }
+                        }
+                    }
+                }
+            }
+            l.set_force_rows(|y, z| (2..5).contains(&y) && (1..3).contains(&z));
+            l
+        };
+        let (mut a, mut b) = (make(), make());
+        for _ in 0..25 {
+            a.step();
+            b.step_reference();
+        }
+        let same = a
+            .populations()
+            .iter()
+            .zip(b.populations())
+            .all(|(x, y)| x.to_bits() == y.to_bits());
+        assert!(
+            same,
+            "{forcing:?}: sparse-row sweep differs from the reference"
+        );
+    }
+}

@@ -329,6 +329,9 @@ pub struct Lattice {
     f: Pops,
     next: Pops,
     force: Option<[Vec<Real>; 3]>,
+    /// Per row (y + ny z): may the row's force be non-zero? Rows marked false are swept as
+    /// force-free (bitwise the same result when their force is zero, without reading it).
+    force_rows: Vec<bool>,
     s_nu_field: Option<Vec<Real>>,
     time: u64,
 }
@@ -372,6 +375,7 @@ impl Lattice {
             // Half a page plus a cache line away from the first array's 4 KiB offsets.
             next: Pops::new(Q * stride, 264),
             force: None,
+            force_rows: vec![true; params.dims.ny * params.dims.nz],
             s_nu_field: None,
             time: 0,
         };
@@ -433,6 +437,17 @@ impl Lattice {
     /// Removes the force field: later steps run the force-free sweep.
     pub fn clear_force(&mut self) {
         self.force = None;
+    }
+    /// Marks which rows (y, z) may carry a non-zero force; the caller promises the force is
+    /// zero on every other row (the immersed boundary knows its box). Default: all rows.
+    pub fn set_force_rows(&mut self, active: impl Fn(usize, usize) -> bool) {
+        let ny = self.params.dims.ny;
+        for (r, a) in self.force_rows.iter_mut().enumerate() {
+            *a = active(r % ny, r / ny);
+        }
+    }
+    pub fn force_rows(&self) -> &[bool] {
+        &self.force_rows
     }
 
     /// Turns on the per-cell viscous rate field (filled with the uniform s_ν) and returns it.
@@ -668,6 +683,7 @@ impl Lattice {
         Option<&[Real]>,
         Real,
         usize,
+        &[bool],
     ) {
         (
             &self.params,
@@ -677,6 +693,7 @@ impl Lattice {
             self.s_nu_field.as_deref(),
             self.s_nu,
             self.stride,
+            &self.force_rows,
         )
     }
 

@@ -40,7 +40,7 @@ pub(crate) fn run(lat: &mut Lattice) {
 
 fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattice) {
     let dims = lat.dims();
-    let (params, src, dst, force, field, s_nu, n) = lat.sweep_parts();
+    let (params, src, dst, force, field, s_nu, n, force_rows) = lat.sweep_parts();
     let rates = params.rates;
     let out = OutPtr(dst.as_mut_ptr());
     let zero = [0.0; 0];
@@ -53,6 +53,9 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
     let rows = dims.ny * dims.nz;
     let body = |r: usize| {
         let out = out;
+        // Rows outside the force's support are swept force-free: the same arithmetic on a zero
+        // force, so the same bits, without reading the three force arrays.
+        let force_on = FORCE && force_rows[r];
         let rs = &row_sources(params, r % dims.ny, r / dims.ny);
         let row0 = r * nx;
         // SAFETY: row r writes only cells row0..row0+nx of each population, disjoint from
@@ -64,7 +67,7 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
             for i in 0..Q {
                 f[i] = src[rs.at(i, x, nx)] + rs.corr[i];
             }
-            let force = if FORCE {
+            let force = if force_on {
                 [fx[c], fy[c], fz[c]]
             } else {
                 [0.0; 3]
@@ -82,9 +85,6 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
         // Cells 1..nx-1 need no wrap in x: full chunks, then one chunk flush with the end that
         // may overlap the previous one (recomputing a cell from the same inputs writes the same
         // bits). Only the two face cells take the scalar path.
-        // Cells 1..nx-1 need no wrap in x: full chunks, then one chunk flush with the end that
-        // may overlap the previous one (recomputing a cell from the same inputs writes the same
-        // bits). Only the two face cells take the scalar path.
         let ptrs = RowPtrs {
             src: std::array::from_fn(|i| {
                 src.as_ptr()
@@ -95,30 +95,20 @@ fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(lat: &mut Lattic
         };
         let wall = rs.corr.iter().any(|c| *c != 0.0);
         let run = |x: usize| {
-            if wall {
-                chunk::<FORCE, FIELD, GUO, true>(
-                    &ptrs,
-                    row0 + x,
-                    x,
-                    fx,
-                    fy,
-                    fz,
-                    field,
-                    s_nu,
-                    &rates,
-                )
-            } else {
-                chunk::<FORCE, FIELD, GUO, false>(
-                    &ptrs,
-                    row0 + x,
-                    x,
-                    fx,
-                    fy,
-                    fz,
-                    field,
-                    s_nu,
-                    &rates,
-                )
+            let c = row0 + x;
+            match (wall, force_on) {
+                (true, true) => {
+                    chunk::<FORCE, FIELD, GUO, true>(&ptrs, c, x, fx, fy, fz, field, s_nu, &rates)
+                }
+                (false, true) => {
+                    chunk::<FORCE, FIELD, GUO, false>(&ptrs, c, x, fx, fy, fz, field, s_nu, &rates)
+                }
+                (true, false) => {
+                    chunk::<false, FIELD, GUO, true>(&ptrs, c, x, fx, fy, fz, field, s_nu, &rates)
+                }
+                (false, false) => {
+                    chunk::<false, FIELD, GUO, false>(&ptrs, c, x, fx, fy, fz, field, s_nu, &rates)
+                }
             }
         };
         scalar(0);
