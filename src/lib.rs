@@ -18,6 +18,7 @@
 //!
 //! Each physics module knows its own physics only; I/O and plots ([`report`]) are leaves.
 
+pub mod analysis;
 pub mod coupling;
 pub mod ibm;
 pub mod io;
