@@ -7,6 +7,7 @@
 //! (while the run is unfinished), `summary.json`, `d_xy.svg`, and with `vtk_every_kt > 0` `capsule_*.vtp`, `fluid_*.vti`,
 //! `capsule.pvd`, `fluid.pvd`.
 
+use crate::analysis::fits;
 use crate::coupling::Window;
 use crate::io::{
     self, checkpoint,
@@ -385,8 +386,40 @@ fn write_summary(
         .collect();
     let hist = postcard::to_allocvec(sim.capsule.membrane.history()).map_err(out_err)?;
     let fingerprint = io::digest(&[&pos, &hist, &pops]);
+    // Eqs. 4.1-4.2: response over the shear phase, recovery from the stop (times in kt).
+    let stop_kt = stop.kt;
+    let shear: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.step <= sim.units.steps_shear)
+        .collect();
+    let rec: Vec<&Sample> = samples
+        .iter()
+        .filter(|s| s.step >= sim.units.steps_shear && sim.units.steps_recovery > 0)
+        .collect();
+    let response = fits::response(
+        &shear.iter().map(|s| s.kt).collect::<Vec<_>>(),
+        &shear.iter().map(|s| s.d_xy).collect::<Vec<_>>(),
+    );
+    let recovery = fits::recovery(
+        &rec.iter().map(|s| s.kt - stop_kt).collect::<Vec<_>>(),
+        &rec.iter().map(|s| s.d_xy).collect::<Vec<_>>(),
+    );
+    let p = &sim.scene.physics;
+    // τ_e = V μ_a a / E_s and τ_b = V μ_a a³ / E_B, in kt units: k τ_e = V Ca.
+    let k_tau_e = p.v * p.ca;
+    let k_tau_b = (p.eb > 0.0).then(|| p.v * p.ca / p.eb);
+    let fit_json = |f: &Result<fits::ExpFit, fits::FitError>, amp: &str| match f {
+        Ok(f) => serde_json::json!({
+            "k_tau": f.tau, amp: f.amplitude, "R2": f.r2, "window_kt": [f.window.0, f.window.1], "rule": f.rule,
+            "tau_over_tau_e": f.tau / k_tau_e,
+            "tau_over_tau_b": k_tau_b.map(|b| f.tau / b),
+        }),
+        Err(e) => serde_json::json!({"error": e.to_string()}),
+    };
     let summary = serde_json::json!({
         "final_state_xxh64": fingerprint,
+        "response_fit": fit_json(&response, "D_max"),
+        "recovery_fit": if sim.units.steps_recovery > 0 { fit_json(&recovery, "D_stop") } else { serde_json::json!({"error": "no recovery phase"}) },
         "scene": sim.scene,
         "lattice": sim.units,
         "final": {"kt": last.kt, "D_xy": last.d_xy, "theta": last.theta, "volume": last.volume, "area": last.area},
@@ -416,7 +449,23 @@ fn write_summary(
         "this run",
         samples.iter().map(|s| (s.kt, s.d_xy)).collect(),
     ));
-    let p = &sim.scene.physics;
+    if let Ok(f) = &response {
+        plot = plot.with(Series::line(
+            format!("fit 4.1: k tau_s = {:.3}", f.tau),
+            shear
+                .iter()
+                .map(|s| (s.kt, f.amplitude * (1.0 - (-s.kt / f.tau).exp())))
+                .collect(),
+        ));
+    }
+    if let (Ok(f), true) = (&recovery, sim.units.steps_recovery > 0) {
+        plot = plot.with(Series::line(
+            format!("fit 4.2: k tau_r = {:.3}", f.tau),
+            rec.iter()
+                .map(|s| (s.kt, f.amplitude * (-(s.kt - stop_kt) / f.tau).exp()))
+                .collect(),
+        ));
+    }
     if let Some((name, curve)) = reference::matching(p.ca, p.v, p.eta, p.eb) {
         plot = plot.with(Series::points(name, curve));
     }
