@@ -178,6 +178,8 @@ struct ViscosityCoupling {
     mesh: Mesh,
     field: Option<ViscosityField>,
     mu: Vec<Real>,
+    /// Node positions relative to the box origin (scratch).
+    local: Vec<Vector3<Real>>,
     window: Option<Window>,
 }
 
@@ -222,6 +224,7 @@ impl Coupling {
                 mesh: mesh.clone(),
                 field: None,
                 mu: Vec::new(),
+                local: Vec::with_capacity(n),
                 window: None,
             }),
         }
@@ -353,11 +356,12 @@ impl Coupling {
         v.mu.clear();
         v.mu.resize(w.len(), v.mu_a);
         let o = w.origin_vec();
-        let local: Vec<Vector3<Real>> = positions.iter().map(|x| x - o).collect();
+        v.local.clear();
+        v.local.extend(positions.iter().map(|x| x - o));
         v.field
             .as_mut()
             .expect("built above")
-            .update(&local, v.mu_c, v.mu_a, &mut v.mu);
+            .update(&v.local, v.mu_c, v.mu_a, &mut v.mu);
         let mu = &v.mu;
         w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
         v.window = Some(w);
