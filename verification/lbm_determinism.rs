@@ -7,6 +7,19 @@
 use crate::lbm_conservation::random_box;
 use capsule_lbm::lbm::{Boundary, Dims, Forcing};
 
+/// 25 fast steps and 25 reference steps from two copies of the same lattice: same bits?
+fn sweep_matches_reference(make: impl Fn() -> capsule_lbm::lbm::Lattice) -> bool {
+    let (mut a, mut b) = (make(), make());
+    for _ in 0..25 {
+        a.step();
+        b.step_reference();
+    }
+    a.populations()
+        .iter()
+        .zip(b.populations())
+        .all(|(x, y)| x.to_bits() == y.to_bits())
+}
+
 #[test]
 fn fast_sweep_equals_reference_step_bitwise() {
     let dims = Dims::new(23, 9, 5);
@@ -19,18 +32,8 @@ fn fast_sweep_equals_reference_step_bitwise() {
                 }
                 l
             };
-            let (mut a, mut b) = (make(), make());
-            for _ in 0..25 {
-                a.step();
-                b.step_reference();
-            }
-            let same = a
-                .populations()
-                .iter()
-                .zip(b.populations())
-                .all(|(x, y)| x.to_bits() == y.to_bits());
             assert!(
-                same,
+                sweep_matches_reference(make),
                 "{forcing:?} force={force} field={field}: sweep differs from the reference"
             );
         }
@@ -92,18 +95,8 @@ fn force_free_rows_are_swept_bitwise_like_the_reference() {
             l.set_force_rows(|y, z| (2..5).contains(&y) && (1..3).contains(&z));
             l
         };
-        let (mut a, mut b) = (make(), make());
-        for _ in 0..25 {
-            a.step();
-            b.step_reference();
-        }
-        let same = a
-            .populations()
-            .iter()
-            .zip(b.populations())
-            .all(|(x, y)| x.to_bits() == y.to_bits());
         assert!(
-            same,
+            sweep_matches_reference(make),
             "{forcing:?}: sparse-row sweep differs from the reference"
         );
     }

@@ -213,21 +213,7 @@ impl Membrane {
         let with_history = !self.history.is_empty();
         for (e, t) in self.mesh.triangles.iter().enumerate() {
             let el = &self.elements[e];
-            let x = [
-                positions[t[0] as usize],
-                positions[t[1] as usize],
-                positions[t[2] as usize],
-            ];
-            let (p1, p2, e1, e2, area2) = lay_flat(&x);
-            let J = self.signed_area_ratio(e, 0.5 * area2 / el.area0);
-            if !(J > J_MIN) {
-                return Err(MembraneError::InvertedElement {
-                    element: e,
-                    area_ratio: J,
-                });
-            }
-            // p0 = 0 in the deformed plane.
-            let F = p1 * el.dN[1].transpose() + p2 * el.dN[2].transpose();
+            let (F, J, e1, e2) = self.deformation(e, t, positions)?;
             let F_invT = Matrix2::new(F[(1, 1)], -F[(1, 0)], -F[(0, 1)], F[(0, 0)]) / J;
             let hist = if with_history {
                 Some(&self.history[e])
@@ -263,20 +249,7 @@ impl Membrane {
         let mut energy = 0.0;
         for (e, t) in self.mesh.triangles.iter().enumerate() {
             let el = &self.elements[e];
-            let x = [
-                positions[t[0] as usize],
-                positions[t[1] as usize],
-                positions[t[2] as usize],
-            ];
-            let (p1, p2, _, _, area2) = lay_flat(&x);
-            let J = self.signed_area_ratio(e, 0.5 * area2 / el.area0);
-            if !(J > J_MIN) {
-                return Err(MembraneError::InvertedElement {
-                    element: e,
-                    area_ratio: J,
-                });
-            }
-            let F = p1 * el.dN[1].transpose() + p2 * el.dN[2].transpose();
+            let (F, J, _, _) = self.deformation(e, t, positions)?;
             energy += el.area0 * strain_energy(g0, &F, J);
         }
         Ok(energy)
@@ -326,6 +299,38 @@ impl Membrane {
     /// its edge neighbours (its normal opposes the sum of theirs). Laid flat on its own, a
     /// triangle always has J ≥ 0, so orientation has to come from the surrounding surface;
     /// the sum of three neighbours keeps honest folds below 90° from being flagged.
+    /// Element `e` (corners `t`) at `positions` in the common plane: the 2×2 deformation
+    /// gradient F, the signed area ratio J, and the deformed plane's axes e1, e2 (p0 = 0).
+    /// An inverted or degenerate element (J ≤ J_MIN) is an error naming it.
+    #[allow(non_snake_case)]
+    fn deformation(
+        &self,
+        e: usize,
+        t: &[u32; 3],
+        positions: &[Vector3<Real>],
+    ) -> Result<(Matrix2<Real>, Real, Vector3<Real>, Vector3<Real>), MembraneError> {
+        let el = &self.elements[e];
+        let x = [
+            positions[t[0] as usize],
+            positions[t[1] as usize],
+            positions[t[2] as usize],
+        ];
+        let (p1, p2, e1, e2, area2) = lay_flat(&x);
+        let J = self.signed_area_ratio(e, 0.5 * area2 / el.area0);
+        if !(J > J_MIN) {
+            return Err(MembraneError::InvertedElement {
+                element: e,
+                area_ratio: J,
+            });
+        }
+        Ok((
+            p1 * el.dN[1].transpose() + p2 * el.dN[2].transpose(),
+            J,
+            e1,
+            e2,
+        ))
+    }
+
     fn signed_area_ratio(&self, e: usize, ratio: Real) -> Real {
         let nb = self.mesh.triangle_neighbours(e);
         let mut s = Vector3::zeros();
