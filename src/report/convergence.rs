@@ -5,7 +5,8 @@
 //!
 //! Each run lives in its own folder under the report folder; a finished run (its
 //! `summary.json` exists) is read, not run again, so an interrupted report resumes. The full
-//! tier is the paper's study (levels 3, 4, 5 at a = 12.5; a = 7.5, 10, 12.5, 15 at level 4);
+//! tier is the paper's study (levels 3, 4, 5 at a = 12.5; a = 7.5, 10, 12.5, 15 at level 4;
+//! τ = 2, kt = 5);
 //! the quick tier is a coarse copy that runs in about a minute.
 
 use crate::report::plot::{Plot, Series};
@@ -164,7 +165,10 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
             12.5,
             vec![7.5, 10.0, 12.5, 15.0],
             4u32,
-            1.0,
+            // τ = 2 (ν = 1/2): three times fewer steps than τ = 1 at the paper's Re; the
+            // steady D was measured τ-independent at a = 6 (0.2872, 0.2872, 0.2874 for
+            // τ = 1, 1.5, 2), so the time step is not what this study resolves.
+            2.0,
             5.0,
         ),
         Tier::Quick => (vec![1u32, 2, 3], 4.0, vec![4.0, 5.0, 6.0], 2u32, 1.5, 1.0),
