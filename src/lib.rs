@@ -28,6 +28,7 @@ pub mod report;
 pub mod run;
 pub mod scene;
 pub mod sim;
+pub mod sweep;
 pub mod units;
 pub mod viscosity;
 

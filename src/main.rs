@@ -50,6 +50,18 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Runs an ensemble (the sweep file names a base scene and the keys to vary) several runs
+    /// at a time, then fits and reports (paper §4: Table 1, Figs. 5-9) into the output folder.
+    /// Finished runs are reused, interrupted ones resumed; a failed run does not stop the others.
+    Sweep {
+        /// Sweep file (TOML; see `capsule_lbm::sweep`).
+        sweep: PathBuf,
+        /// Output folder (runs go in `OUT/runs/`, the report in `OUT/ensemble.md`).
+        #[arg(long)]
+        out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+    },
     /// Continues an interrupted run from its last checkpoint.
     Resume {
         /// The run's output folder.
@@ -111,6 +123,19 @@ fn main() {
                 .map(|plot| println!("plot: {}", plot.display()))
                 .map_err(|e| e.to_string())
         }
+        Cmd::Sweep { sweep, out, quiet } => capsule_lbm::sweep::sweep(&sweep, &out, quiet)
+            .map_err(|e| e.to_string())
+            .and_then(|o| {
+                println!("report: {}", out.join("ensemble.md").display());
+                if o.failed > 0 {
+                    Err(format!(
+                        "{} of {} runs failed (see the report)",
+                        o.failed, o.runs
+                    ))
+                } else {
+                    Ok(())
+                }
+            }),
         Cmd::Poiseuille {
             out,
             width,

@@ -13,6 +13,7 @@ mod capsule_restart;
 mod capsule_sls;
 mod capsule_viscosity_ratio;
 mod common;
+mod ensemble;
 mod helfrich;
 mod ibm_identities;
 mod lbm_bad_input;

@@ -1,5 +1,6 @@
 //! Plots and tables: a leaf. No physics module imports this one.
 
 pub mod convergence;
+pub mod ensemble;
 pub mod plot;
 pub mod reference;

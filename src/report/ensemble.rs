@@ -1,0 +1,857 @@
+//! The report of a sweep (paper §4): every run's fitted times (eqs. 4.1–4.2), the bilinear fits
+//! kτ = aη + bV + c of each ensemble (eqs. 4.5–4.6) in the layout of the paper's Table 1 beside
+//! the published row, the plots against V and η, the artificial-viscosity comparison (eqs.
+//! 4.7–4.8, Figs. 6–7), the normalised times against Ca and Eb (Fig. 5) and the limitation
+//! pairs (Figs. 8–9).
+//!
+//! An ensemble is the set of runs that differ only in V and η. A run whose fit failed is listed
+//! with the reason and left out of the bilinear fit; an ensemble of fewer than four fitted runs,
+//! or one where V or η does not vary, gets a message instead of coefficients.
+
+use crate::analysis::fits::{self, Bilinear};
+use crate::report::plot::{Plot, Series};
+use crate::scene::Scene;
+use crate::Real;
+use serde::Serialize;
+use std::collections::BTreeMap;
+use std::fmt::Write as _;
+use std::path::{Path, PathBuf};
+
+/// One fitted time of one run.
+#[derive(Clone, Debug, Serialize)]
+pub struct Time {
+    pub k_tau: Real,
+    /// D_max (response) or D_stop (recovery).
+    pub amplitude: Real,
+    pub r2: Real,
+    pub over_tau_e: Real,
+    pub over_tau_b: Option<Real>,
+}
+
+/// One run as the report sees it.
+#[derive(Clone, Debug, Serialize)]
+pub struct Row {
+    pub label: String,
+    pub dir: PathBuf,
+    #[serde(skip)]
+    pub scene: Scene,
+    /// `None` when the run finished; the error otherwise.
+    pub failed: Option<String>,
+    /// The response fit or why there is none.
+    pub s: Result<Time, String>,
+    pub r: Result<Time, String>,
+    pub wall_seconds: Real,
+}
+
+impl Row {
+    /// Reads a run folder's `summary.json`; `failed` is the run's error when it did not finish.
+    pub fn read(label: &str, dir: &Path, scene: &Scene, failed: Option<String>) -> Row {
+        let mut row = Row {
+            label: label.into(),
+            dir: dir.into(),
+            scene: scene.clone(),
+            failed: failed.clone(),
+            s: Err("the run did not finish".into()),
+            r: Err("the run did not finish".into()),
+            wall_seconds: Real::NAN,
+        };
+        if failed.is_some() {
+            return row;
+        }
+        let p = dir.join("summary.json");
+        let v: serde_json::Value = match std::fs::read_to_string(&p)
+            .map_err(|e| e.to_string())
+            .and_then(|t| serde_json::from_str(&t).map_err(|e| e.to_string()))
+        {
+            Ok(v) => v,
+            Err(e) => {
+                row.failed = Some(format!("{}: {e}", p.display()));
+                return row;
+            }
+        };
+        let time = |key: &str, amp: &str| -> Result<Time, String> {
+            let f = &v[key];
+            if let Some(e) = f.get("error").and_then(|e| e.as_str()) {
+                return Err(e.to_string());
+            }
+            let num = |k: &str| {
+                f.get(k)
+                    .and_then(|x| x.as_f64())
+                    .ok_or(format!("{}: no {key}.{k}", p.display()))
+            };
+            Ok(Time {
+                k_tau: num("k_tau")?,
+                amplitude: num(amp)?,
+                r2: num("R2")?,
+                over_tau_e: num("tau_over_tau_e")?,
+                over_tau_b: f.get("tau_over_tau_b").and_then(|x| x.as_f64()),
+            })
+        };
+        row.s = time("response_fit", "D_max");
+        row.r = time("recovery_fit", "D_stop");
+        row.wall_seconds = v
+            .pointer("/cost/wall_seconds")
+            .and_then(|x| x.as_f64())
+            .unwrap_or(Real::NAN);
+        row
+    }
+
+    fn v(&self) -> Real {
+        self.scene.physics.v
+    }
+    fn eta(&self) -> Real {
+        self.scene.physics.eta
+    }
+    fn time(&self, which: Which) -> &Result<Time, String> {
+        match which {
+            Which::Response => &self.s,
+            Which::Recovery => &self.r,
+        }
+    }
+}
+
+/// Response (τ_s, eq. 4.1) or recovery (τ_r, eq. 4.2).
+#[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
+pub enum Which {
+    Response,
+    Recovery,
+}
+
+impl Which {
+    pub const BOTH: [Which; 2] = [Which::Response, Which::Recovery];
+    fn sub(self) -> &'static str {
+        match self {
+            Which::Response => "s",
+            Which::Recovery => "r",
+        }
+    }
+}
+
+/// Runs that differ only in V and η, with their bilinear fits.
+#[derive(Clone, Debug, Serialize)]
+pub struct Ensemble {
+    /// What the runs share, e.g. `Ca = 0.05, Eb = 0, G = 50, a = 5, level 3`.
+    pub name: String,
+    /// `Ca = 0.05, Eb = 0` (plot titles).
+    pub short: String,
+    pub ca: Real,
+    pub eb: Real,
+    /// Indices into the rows.
+    pub rows: Vec<usize>,
+    /// Eq. 4.5 fit, or why there is none.
+    pub fit_s: Result<Bilinear, String>,
+    /// Eq. 4.6 fit, or why there is none.
+    pub fit_r: Result<Bilinear, String>,
+    /// Runs left out of a fit, and why.
+    pub left_out: Vec<String>,
+}
+
+impl Ensemble {
+    pub fn fit(&self, which: Which) -> &Result<Bilinear, String> {
+        match which {
+            Which::Response => &self.fit_s,
+            Which::Recovery => &self.fit_r,
+        }
+    }
+    /// The smallest V of the ensemble: the base of the artificial-viscosity comparison.
+    pub fn base_v(&self, rows: &[Row]) -> Real {
+        self.rows
+            .iter()
+            .map(|&i| rows[i].v())
+            .fold(Real::INFINITY, Real::min)
+    }
+}
+
+/// A scene with V and η removed: the key of its ensemble.
+fn ensemble_key(s: &Scene) -> String {
+    let mut s = s.clone();
+    s.physics.v = 1.0;
+    s.physics.eta = 0.0;
+    s.to_toml()
+}
+
+fn ensemble_name(s: &Scene) -> String {
+    format!(
+        "Ca = {}, Eb = {}, G = {}, Re = {}, a = {}, level {}",
+        s.physics.ca,
+        s.physics.eb,
+        s.physics.g,
+        s.physics.re,
+        s.capsule.radius,
+        s.capsule.mesh_level
+    )
+}
+
+/// Groups the rows into ensembles and fits eqs. 4.5–4.6 in each.
+pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
+    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (i, r) in rows.iter().enumerate() {
+        groups.entry(ensemble_key(&r.scene)).or_default().push(i);
+    }
+    let mut out: Vec<Ensemble> = groups
+        .into_values()
+        .map(|idx| {
+            let sc = &rows[idx[0]].scene;
+            let mut left_out = Vec::new();
+            let mut fit = |which: Which| -> Result<Bilinear, String> {
+                let mut x = (Vec::new(), Vec::new(), Vec::new());
+                for &i in &idx {
+                    match rows[i].time(which) {
+                        Ok(t) => {
+                            x.0.push(rows[i].eta());
+                            x.1.push(rows[i].v());
+                            x.2.push(t.k_tau);
+                        }
+                        Err(e) => left_out.push(format!(
+                            "{} (kτ_{}): {e}",
+                            rows[i].label,
+                            which.sub()
+                        )),
+                    }
+                }
+                let distinct = |v: &[Real]| {
+                    let mut v = v.to_vec();
+                    v.sort_by(Real::total_cmp);
+                    v.dedup();
+                    v.len()
+                };
+                if distinct(&x.0) < 2 || distinct(&x.1) < 2 {
+                    return Err(format!(
+                        "{} fitted runs with {} values of η and {} of V: a bilinear fit needs both to vary",
+                        x.2.len(),
+                        distinct(&x.0),
+                        distinct(&x.1)
+                    ));
+                }
+                fits::bilinear(&x.0, &x.1, &x.2).map_err(|e| e.to_string())
+            };
+            let fit_s = fit(Which::Response);
+            let fit_r = fit(Which::Recovery);
+            Ensemble {
+                name: ensemble_name(sc),
+                short: format!("Ca = {}, Eb = {}", sc.physics.ca, sc.physics.eb),
+                ca: sc.physics.ca,
+                eb: sc.physics.eb,
+                rows: idx,
+                fit_s,
+                fit_r,
+                left_out,
+            }
+        })
+        .collect();
+    out.sort_by(|a, b| a.ca.total_cmp(&b.ca).then(a.eb.total_cmp(&b.eb)));
+    out
+}
+
+/// V* = V + (a/b)η (eq. 4.7).
+pub fn v_star(f: &Bilinear, v: Real, eta: Real) -> Real {
+    v + f.a / f.b * eta
+}
+
+/// η* = (b/a)(V* − V) (eq. 4.8).
+pub fn eta_star(f: &Bilinear, v_star: Real, v: Real) -> Real {
+    f.b / f.a * (v_star - v)
+}
+
+/// An elastic twin (η = 0, V = V*) of a viscoelastic run, for one of the two times.
+#[derive(Clone, Debug, Serialize)]
+pub struct Twin {
+    /// The label of the real-η run.
+    pub of: String,
+    pub which: Which,
+    pub v: Real,
+    pub eta: Real,
+    pub v_star: Real,
+    /// The scene of the twin.
+    #[serde(skip)]
+    pub scene: Scene,
+}
+
+/// The twins the comparison needs: for each ensemble with its fits, each η > 0 run at the
+/// ensemble's smallest V, one twin per time with that time's a/b.
+pub fn twins(rows: &[Row], ens: &[Ensemble]) -> (Vec<Twin>, Vec<String>) {
+    let mut out = Vec::new();
+    let mut notes = Vec::new();
+    for e in ens {
+        let base = e.base_v(rows);
+        for which in Which::BOTH {
+            let Ok(f) = e.fit(which) else { continue };
+            for &i in &e.rows {
+                let r = &rows[i];
+                if r.eta() <= 0.0 || r.v() != base {
+                    continue;
+                }
+                let vs = v_star(f, r.v(), r.eta());
+                let mut scene = r.scene.clone();
+                scene.physics.eta = 0.0;
+                scene.physics.v = vs;
+                if let Err(err) = scene.validate() {
+                    notes.push(format!(
+                        "no twin of {} for kτ_{}: V* = {vs:.4} ({err})",
+                        r.label,
+                        which.sub()
+                    ));
+                    continue;
+                }
+                out.push(Twin {
+                    of: r.label.clone(),
+                    which,
+                    v: r.v(),
+                    eta: r.eta(),
+                    v_star: vs,
+                    scene,
+                });
+            }
+        }
+    }
+    (out, notes)
+}
+
+fn pm(x: Real, ci: Real) -> String {
+    format!("{x:.4} ± {ci:.4}")
+}
+
+/// A published Table 1 row: (a, b, c) and their half-widths.
+#[derive(Clone, Copy, Debug, Serialize)]
+pub struct Published {
+    pub coef: [Real; 3],
+    pub ci95: [Real; 3],
+}
+
+/// The paper's Table 1 row for (time, Ca, Eb), if it has one.
+pub fn table1(which: Which, ca: Real, eb: Real) -> Option<Published> {
+    let text = include_str!("../../reference-data/table1_paper.csv");
+    text.lines()
+        .filter(|l| !l.starts_with('#') && !l.starts_with("time"))
+        .find_map(|l| {
+            let f: Vec<&str> = l.split(',').collect();
+            let n = |i: usize| f[i].trim().parse::<Real>().unwrap();
+            (f[0] == which.sub() && (n(1) - ca).abs() < 1e-12 && (n(2) - eb).abs() < 1e-12).then(
+                || Published {
+                    coef: [n(3), n(5), n(7)],
+                    ci95: [n(4), n(6), n(8)],
+                },
+            )
+        })
+}
+
+/// Reads `kt`, `phase`, `D_xy`, `theta` of a run's time series.
+fn history(dir: &Path) -> Vec<(Real, bool, Real, Real)> {
+    let Ok(mut rd) = csv::Reader::from_path(dir.join("timeseries.csv")) else {
+        return Vec::new();
+    };
+    let h = rd.headers().cloned().unwrap_or_default();
+    let col = |n: &str| h.iter().position(|x| x == n);
+    let (Some(kt), Some(ph), Some(d), Some(th)) =
+        (col("kt"), col("phase"), col("D_xy"), col("theta"))
+    else {
+        return Vec::new();
+    };
+    rd.records()
+        .filter_map(|r| r.ok())
+        .filter_map(|r| {
+            Some((
+                r.get(kt)?.parse().ok()?,
+                r.get(ph)? == "shear",
+                r.get(d)?.parse().ok()?,
+                r.get(th)?.parse().ok()?,
+            ))
+        })
+        .collect()
+}
+
+/// The pair of runs with the closest time `which` among runs of different (V, η) or Ca or Eb.
+fn closest_pair(rows: &[Row], which: Which) -> Option<(usize, usize, Real)> {
+    let mut best: Option<(usize, usize, Real)> = None;
+    for i in 0..rows.len() {
+        for j in i + 1..rows.len() {
+            let (Ok(a), Ok(b)) = (rows[i].time(which), rows[j].time(which)) else {
+                continue;
+            };
+            let rel = (a.k_tau - b.k_tau).abs() / (0.5 * (a.k_tau + b.k_tau));
+            if best.is_none_or(|(_, _, r)| rel < r) {
+                best = Some((i, j, rel));
+            }
+        }
+    }
+    best
+}
+
+/// Writes `runs.csv`, `ensemble.json`, `ensemble.md` and the plots into `out`. `twins` are
+/// the twin runs with their rows (same order).
+pub fn write(
+    out: &Path,
+    rows: &[Row],
+    ens: &[Ensemble],
+    twins: &[(Twin, Row)],
+    notes: &[String],
+) -> Result<String, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    // runs.csv: one line per run, for Python.
+    let mut w = csv::Writer::from_path(out.join("runs.csv")).map_err(|e| e.to_string())?;
+    w.write_record([
+        "label",
+        "dir",
+        "Ca",
+        "Re",
+        "V",
+        "eta",
+        "Eb",
+        "G",
+        "radius",
+        "mesh_level",
+        "k_tau_s",
+        "D_max",
+        "R2_s",
+        "k_tau_r",
+        "D_stop",
+        "R2_r",
+        "tau_s_over_tau_e",
+        "tau_r_over_tau_e",
+        "tau_s_over_tau_b",
+        "tau_r_over_tau_b",
+        "wall_seconds",
+        "error",
+    ])
+    .map_err(|e| e.to_string())?;
+    let all: Vec<&Row> = rows.iter().chain(twins.iter().map(|(_, r)| r)).collect();
+    for r in &all {
+        let p = &r.scene.physics;
+        let t = |x: &Result<Time, String>, f: fn(&Time) -> Option<Real>| {
+            x.as_ref()
+                .ok()
+                .and_then(f)
+                .map_or(String::new(), |v| format!("{v}"))
+        };
+        let err = r
+            .failed
+            .clone()
+            .or(r.s.as_ref().err().map(|e| format!("response: {e}")))
+            .or(r.r.as_ref().err().map(|e| format!("recovery: {e}")))
+            .unwrap_or_default();
+        w.write_record([
+            r.label.clone(),
+            r.dir.display().to_string(),
+            p.ca.to_string(),
+            p.re.to_string(),
+            p.v.to_string(),
+            p.eta.to_string(),
+            p.eb.to_string(),
+            p.g.to_string(),
+            r.scene.capsule.radius.to_string(),
+            r.scene.capsule.mesh_level.to_string(),
+            t(&r.s, |t| Some(t.k_tau)),
+            t(&r.s, |t| Some(t.amplitude)),
+            t(&r.s, |t| Some(t.r2)),
+            t(&r.r, |t| Some(t.k_tau)),
+            t(&r.r, |t| Some(t.amplitude)),
+            t(&r.r, |t| Some(t.r2)),
+            t(&r.s, |t| Some(t.over_tau_e)),
+            t(&r.r, |t| Some(t.over_tau_e)),
+            t(&r.s, |t| t.over_tau_b),
+            t(&r.r, |t| t.over_tau_b),
+            r.wall_seconds.to_string(),
+            err,
+        ])
+        .map_err(|e| e.to_string())?;
+    }
+    w.flush().map_err(|e| e.to_string())?;
+
+    let mut md = String::from("# Sweep report (paper §4)\n\n");
+    let _ = writeln!(
+        md,
+        "{} runs ({} failed), {} twins. Times in units of 1/k (kτ). Every run's numbers are in `runs.csv`.\n",
+        rows.len(),
+        rows.iter().filter(|r| r.failed.is_some()).count(),
+        twins.len()
+    );
+    for r in rows.iter().chain(twins.iter().map(|(_, r)| r)) {
+        if let Some(e) = &r.failed {
+            let _ = writeln!(md, "- FAILED {}: {e}", r.label);
+        }
+    }
+    // Table 1.
+    md.push_str("\n## Bilinear fits, eqs. 4.5–4.6 (layout of the paper's Table 1)\n\n");
+    md.push_str("| kτ | a | b | c | R² | b/a | runs |\n|---|---|---|---|---|---|---|\n");
+    let mut msgs = Vec::new();
+    for (gi, e) in ens.iter().enumerate() {
+        for which in Which::BOTH {
+            let head = format!("kτ_{}({}) [ensemble {gi}]", which.sub(), e.short);
+            match e.fit(which) {
+                Ok(f) => {
+                    let _ = writeln!(
+                        md,
+                        "| {head} | {} | {} | {} | {:.4} | {:.2} | {} |",
+                        pm(f.a, f.ci95[0]),
+                        pm(f.b, f.ci95[1]),
+                        pm(f.c, f.ci95[2]),
+                        f.r2,
+                        f.b / f.a,
+                        f.n
+                    );
+                    if let Some(p) = table1(which, e.ca, e.eb) {
+                        let agree: Vec<&str> = (0..3)
+                            .map(|k| {
+                                let ours = [f.a, f.b, f.c][k];
+                                if (ours - p.coef[k]).abs() <= f.ci95[k] + p.ci95[k] {
+                                    "overlap"
+                                } else {
+                                    "DISJOINT"
+                                }
+                            })
+                            .collect();
+                        let _ = writeln!(
+                            md,
+                            "| paper, Table 1 | {} ({}) | {} ({}) | {} ({}) | | {:.2} | |",
+                            pm(p.coef[0], p.ci95[0]),
+                            agree[0],
+                            pm(p.coef[1], p.ci95[1]),
+                            agree[1],
+                            pm(p.coef[2], p.ci95[2]),
+                            agree[2],
+                            p.coef[1] / p.coef[0]
+                        );
+                    }
+                }
+                Err(m) => {
+                    let _ = writeln!(md, "| {head} | — | — | — | — | — | {} |", e.rows.len());
+                    msgs.push(format!("{head}: no fit: {m}"));
+                }
+            }
+        }
+    }
+    md.push('\n');
+    for m in &msgs {
+        let _ = writeln!(md, "- {m}");
+    }
+    for e in ens {
+        for l in &e.left_out {
+            let _ = writeln!(md, "- left out of the fit of {}: {l}", e.name);
+        }
+    }
+    // Per-ensemble plots.
+    for (gi, e) in ens.iter().enumerate() {
+        let base = e.base_v(rows);
+        let _ = writeln!(md, "\n## Ensemble {gi}: {}\n", e.name);
+        for which in Which::BOTH {
+            let s = which.sub();
+            let by = |key: fn(&Row) -> Real, other: fn(&Row) -> Real| {
+                let mut m: BTreeMap<i64, Vec<(Real, Real)>> = BTreeMap::new();
+                for &i in &e.rows {
+                    if let Ok(t) = rows[i].time(which) {
+                        m.entry((other(&rows[i]) * 1e6).round() as i64)
+                            .or_default()
+                            .push((key(&rows[i]), t.k_tau));
+                    }
+                }
+                m
+            };
+            for (xname, key, oname, other) in [
+                (
+                    "V",
+                    Row::v as fn(&Row) -> Real,
+                    "eta",
+                    Row::eta as fn(&Row) -> Real,
+                ),
+                ("eta", Row::eta, "V", Row::v),
+            ] {
+                let mut plot = Plot::new(
+                    format!("k tau_{s} against {xname}, {}", e.short),
+                    xname,
+                    format!("k tau_{s}"),
+                );
+                for (o, mut pts) in by(key, other) {
+                    pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+                    let ov = o as Real / 1e6;
+                    plot = plot.with(Series::points(format!("{oname} = {ov}"), pts.clone()));
+                    if let Ok(f) = e.fit(which) {
+                        let line: Vec<(Real, Real)> = pts
+                            .iter()
+                            .map(|&(x, _)| {
+                                let (v, eta) = if xname == "V" { (x, ov) } else { (ov, x) };
+                                (x, f.a * eta + f.b * v + f.c)
+                            })
+                            .collect();
+                        plot = plot.with(Series::line(format!("fit, {oname} = {ov}"), line));
+                    }
+                }
+                let file = format!("ensemble{gi}_tau_{s}_vs_{xname}.svg");
+                plot.write_svg(&out.join(&file))?;
+                let _ = writeln!(md, "![]({file})");
+            }
+            // Figs. 6-7: the artificial-viscosity equivalence.
+            let Ok(f) = e.fit(which) else { continue };
+            let mut squares_v = Vec::new();
+            let mut tri_v = Vec::new();
+            let mut squares_eta = Vec::new();
+            let mut tri_eta = Vec::new();
+            for &i in &e.rows {
+                let r = &rows[i];
+                let Ok(t) = r.time(which) else { continue };
+                if r.eta() == 0.0 {
+                    squares_v.push((r.v(), t.k_tau));
+                    if r.v() > base {
+                        tri_eta.push((eta_star(f, r.v(), base), t.k_tau));
+                    }
+                }
+                if r.v() == base {
+                    squares_eta.push((r.eta(), t.k_tau));
+                    if r.eta() > 0.0 {
+                        tri_v.push((v_star(f, base, r.eta()), t.k_tau));
+                    }
+                }
+            }
+            for v in [&mut squares_v, &mut tri_v, &mut squares_eta, &mut tri_eta] {
+                v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            }
+            let twin_pts: Vec<(Real, Real)> = twins
+                .iter()
+                .filter(|(t, _)| t.which == which && e.rows.iter().any(|&i| rows[i].label == t.of))
+                .filter_map(|(t, r)| r.time(which).as_ref().ok().map(|x| (t.v_star, x.k_tau)))
+                .collect();
+            let mut p6 = Plot::new(
+                format!("Fig. 6: k tau_{s}, V and V* = V + (a/b) eta, {}", e.short),
+                "V (squares) / V* (triangles)",
+                format!("k tau_{s}"),
+            )
+            .with(Series::line("eta = 0, against V", squares_v))
+            .with(Series::points(
+                format!("V = {base}, eta > 0, against V*"),
+                tri_v,
+            ));
+            if !twin_pts.is_empty() {
+                p6 = p6.with(Series::points("elastic twins run at V*", twin_pts));
+            }
+            let file6 = format!("ensemble{gi}_fig6_tau_{s}.svg");
+            p6.write_svg(&out.join(&file6))?;
+            let file7 = format!("ensemble{gi}_fig7_tau_{s}.svg");
+            Plot::new(
+                format!(
+                    "Fig. 7: k tau_{s}, eta and eta* = (b/a)(V* - V), {}",
+                    e.short
+                ),
+                "eta (squares) / eta* (triangles)",
+                format!("k tau_{s}"),
+            )
+            .with(Series::line(
+                format!("V = {base}, against eta"),
+                squares_eta,
+            ))
+            .with(Series::points(
+                format!("eta = 0, V* > {base}, against eta*"),
+                tri_eta,
+            ))
+            .write_svg(&out.join(&file7))?;
+            let _ = writeln!(md, "![]({file6}) ![]({file7})");
+        }
+    }
+    // The twins table.
+    if !twins.is_empty() || !notes.is_empty() {
+        md.push_str("\n## Artificial viscosity (eq. 4.7): each viscoelastic run against its elastic twin at V*\n\n");
+        md.push_str("| run | time | V* | kτ (real η) | kτ (twin) | twin − real | relative |\n|---|---|---|---|---|---|---|\n");
+        for (t, tr) in twins {
+            let real = rows.iter().find(|r| {
+                r.label == t.of && r.scene.physics.v == t.v && r.scene.physics.eta == t.eta
+            });
+            let (Some(real), Ok(tw)) = (
+                real.and_then(|r| r.time(t.which).as_ref().ok()),
+                tr.time(t.which),
+            ) else {
+                let _ = writeln!(
+                    md,
+                    "| {} | kτ_{} | {:.4} | — | — | no fit | |",
+                    t.of,
+                    t.which.sub(),
+                    t.v_star
+                );
+                continue;
+            };
+            let _ = writeln!(
+                md,
+                "| {} | kτ_{} | {:.4} | {:.4} | {:.4} | {:+.4} | {:+.1} % |",
+                t.of,
+                t.which.sub(),
+                t.v_star,
+                real.k_tau,
+                tw.k_tau,
+                tw.k_tau - real.k_tau,
+                100.0 * (tw.k_tau / real.k_tau - 1.0)
+            );
+        }
+        for n in notes {
+            let _ = writeln!(md, "- {n}");
+        }
+    }
+    // Fig. 5: normalised times against Ca (τ/τ_e) and Eb (τ/τ_b).
+    for (param, file, norm) in [
+        ("Ca", "fig5a_tau_over_tau_e_vs_Ca.svg", "tau_e"),
+        ("Eb", "fig5b_tau_over_tau_b_vs_Eb.svg", "tau_b"),
+    ] {
+        let mut groups: BTreeMap<String, Vec<(Real, &Row)>> = BTreeMap::new();
+        for r in rows {
+            let mut s = r.scene.clone();
+            let x = if param == "Ca" {
+                std::mem::replace(&mut s.physics.ca, 0.0)
+            } else {
+                std::mem::replace(&mut s.physics.eb, 0.0)
+            };
+            groups
+                .entry(format!("V = {}, eta = {}|{}", r.v(), r.eta(), s.to_toml()))
+                .or_default()
+                .push((x, r));
+        }
+        let mut plot = Plot::new(
+            format!("Fig. 5: normalised times against {param}"),
+            param,
+            format!("tau / {norm}"),
+        );
+        let mut any = false;
+        for (k, mut v) in groups {
+            v.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if v.len() < 2 {
+                continue;
+            }
+            let name = k.split('|').next().unwrap().to_string();
+            for which in Which::BOTH {
+                let pts: Vec<(Real, Real)> = v
+                    .iter()
+                    .filter_map(|(x, r)| {
+                        let t = r.time(which).as_ref().ok()?;
+                        if param == "Ca" {
+                            Some((*x, t.over_tau_e))
+                        } else {
+                            t.over_tau_b.map(|b| (*x, b))
+                        }
+                    })
+                    .collect();
+                if pts.len() >= 2 {
+                    any = true;
+                    plot = plot.with(Series::line(
+                        format!("tau_{} / {norm}, {name}", which.sub()),
+                        pts,
+                    ));
+                }
+            }
+        }
+        if any {
+            plot.write_svg(&out.join(file))?;
+            let _ = writeln!(md, "\n![]({file})");
+        }
+    }
+    // Figs. 8-9: equal times, different histories.
+    md.push_str(
+        "\n## Limitations (Figs. 8–9): runs of nearly equal time with different histories\n\n",
+    );
+    for which in Which::BOTH {
+        let Some((i, j, rel)) = closest_pair(rows, which) else {
+            let _ = writeln!(md, "- kτ_{}: fewer than two fitted runs", which.sub());
+            continue;
+        };
+        let (a, b) = (&rows[i], &rows[j]);
+        let (ta, tb) = (
+            a.time(which).as_ref().unwrap(),
+            b.time(which).as_ref().unwrap(),
+        );
+        let _ = writeln!(
+            md,
+            "- kτ_{}: {} ({:.4}, amplitude {:.4}) and {} ({:.4}, amplitude {:.4}): times {:.1} % apart, amplitudes {:.1} %",
+            which.sub(),
+            a.label,
+            ta.k_tau,
+            ta.amplitude,
+            b.label,
+            tb.k_tau,
+            tb.amplitude,
+            100.0 * rel,
+            100.0 * (ta.amplitude - tb.amplitude).abs() / (0.5 * (ta.amplitude + tb.amplitude))
+        );
+        let (ha, hb) = (history(&a.dir), history(&b.dir));
+        let stop = |h: &[(Real, bool, Real, Real)]| {
+            h.iter().filter(|x| x.1).map(|x| x.0).fold(0.0, Real::max)
+        };
+        let pick = |h: &[(Real, bool, Real, Real)], col: usize| -> Vec<(Real, Real)> {
+            let t0 = stop(h);
+            h.iter()
+                .filter(|x| {
+                    (which == Which::Response) == x.1 || (which == Which::Recovery && x.0 == t0)
+                })
+                .map(|x| {
+                    (
+                        if which == Which::Response {
+                            x.0
+                        } else {
+                            x.0 - t0
+                        },
+                        if col == 2 { x.2 } else { x.3 },
+                    )
+                })
+                .collect()
+        };
+        let (fig, xl) = match which {
+            Which::Response => ("fig8", "kt"),
+            Which::Recovery => ("fig9", "kt - kt_stop"),
+        };
+        for (col, q) in [(2usize, "D_xy"), (3, "theta")] {
+            if which == Which::Recovery && col == 3 {
+                continue;
+            }
+            let file = format!("{fig}_equal_tau_{}_{q}.svg", which.sub());
+            Plot::new(
+                format!(
+                    "{q} of two runs with k tau_{} within {:.1} %",
+                    which.sub(),
+                    100.0 * rel
+                ),
+                xl,
+                q,
+            )
+            .with(Series::line(a.label.clone(), pick(&ha, col)))
+            .with(Series::line(b.label.clone(), pick(&hb, col)))
+            .write_svg(&out.join(&file))?;
+            let _ = writeln!(md, "![]({file})");
+        }
+    }
+    std::fs::write(out.join("ensemble.md"), &md).map_err(|e| e.to_string())?;
+    let json = serde_json::json!({
+        "rows": rows,
+        "ensembles": ens,
+        "twins": twins.iter().map(|(t, r)| serde_json::json!({"twin": t, "row": r})).collect::<Vec<_>>(),
+        "notes": notes,
+    });
+    std::fs::write(
+        out.join("ensemble.json"),
+        serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(md)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn equivalences_invert_and_table1_reads() {
+        let f = Bilinear {
+            a: 0.0534,
+            b: 0.2711,
+            c: 0.3986,
+            ci95: [0.0; 3],
+            r2: 1.0,
+            n: 9,
+        };
+        // Eq. 4.7 then 4.8 gives back η; the twin at V* has the real capsule's kτ on the plane.
+        let vs = v_star(&f, 0.2, 10.0);
+        assert!((eta_star(&f, vs, 0.2) - 10.0).abs() < 1e-12);
+        let real = f.a * 10.0 + f.b * 0.2 + f.c;
+        assert!((f.b * vs + f.c - real).abs() < 1e-12);
+        let p = table1(Which::Recovery, 0.2, 0.0).unwrap();
+        assert_eq!(p.coef, [0.2438, 1.0120, 1.614]);
+        assert_eq!(p.ci95[2], 0.162);
+        assert!(table1(Which::Response, 0.1, 0.0).is_none());
+        assert_eq!(
+            table1(Which::Response, 0.05, 0.025).unwrap().coef[0],
+            0.0157
+        );
+    }
+}

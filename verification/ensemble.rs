@@ -1,0 +1,197 @@
+//! The ensemble chain of the paper's §4 (runs → fits of eqs. 4.1–4.2 → bilinear fits of eqs.
+//! 4.5–4.6 with 95 % intervals → artificial-viscosity twins, eq. 4.7), quick tier: 3 values of V
+//! × 3 of η at a = 4 (320 triangles), Ca = 0.05, through `capsule_lbm::sweep::sweep`, once with
+//! two runs at a time on one lattice thread each and once one run at a time on two threads.
+//! The two must give bitwise the same coefficients (the lattice step does not depend on the
+//! thread count, and nothing in the chain depends on the order the runs finish in).
+//!
+//! Full tier: the paper's three ensembles, `capsule sweep scenes/sweeps/table1_*.toml`, with its
+//! report under `reports/` (see `reports/README.md`).
+
+use crate::common::{out_dir, sig};
+use capsule_lbm::analysis::fits::Bilinear;
+use capsule_lbm::report::ensemble::{self, Row, Which};
+use capsule_lbm::sweep::{self, Sweep};
+use std::path::Path;
+
+const BASE: &str = "[capsule]\nradius = 4.0\nmesh_level = 2\n[physics]\nCa = 0.05\nG = 50.0\n[protocol]\nshear_kt = 4.0\nrecovery_kt = 3.0\n[numerics]\ntau = 2.0\n";
+
+fn sweep_file(dir: &Path, jobs: usize, threads: usize, twins: bool) -> std::path::PathBuf {
+    std::fs::create_dir_all(dir).unwrap();
+    std::fs::write(dir.join("base.toml"), BASE).unwrap();
+    let p = dir.join("sweep.toml");
+    std::fs::write(
+        &p,
+        format!("base = \"base.toml\"\njobs = {jobs}\nthreads_per_run = {threads}\ntwins = {twins}\n[vary]\n\"physics.V\" = [0.5, 1.0, 2.0]\n\"physics.eta\" = [0.0, 5.0, 10.0]\n"),
+    )
+    .unwrap();
+    p
+}
+
+fn rows_of(file: &Path, out: &Path) -> Vec<Row> {
+    let members = Sweep::read(file).unwrap().members().unwrap();
+    members
+        .iter()
+        .map(|m| {
+            Row::read(
+                &m.label,
+                &sweep::runs_dir(out).join(&m.dir_name),
+                &m.scene,
+                None,
+            )
+        })
+        .collect()
+}
+
+fn rounded(f: &Bilinear) -> [f64; 7] {
+    [
+        sig(f.a, 3),
+        sig(f.b, 3),
+        sig(f.c, 3),
+        sig(f.ci95[0], 2),
+        sig(f.ci95[1], 2),
+        sig(f.ci95[2], 2),
+        sig(f.r2, 3),
+    ]
+}
+
+#[test]
+fn ensemble_chain_quick() {
+    let root = out_dir("ensemble");
+    let _ = std::fs::remove_dir_all(root.join("parallel"));
+    let _ = std::fs::remove_dir_all(root.join("serial"));
+    let par = sweep_file(&root.join("parallel"), 2, 1, true);
+    let ser = sweep_file(&root.join("serial"), 1, 2, false);
+    let o = sweep::sweep(&par, &root.join("parallel"), true).unwrap();
+    assert_eq!(o.failed, 0, "{}", o.report);
+    sweep::sweep(&ser, &root.join("serial"), true).unwrap();
+
+    let (rp, rs) = (
+        rows_of(&par, &root.join("parallel")),
+        rows_of(&ser, &root.join("serial")),
+    );
+    let (ep, es) = (ensemble::ensembles(&rp), ensemble::ensembles(&rs));
+    assert_eq!(ep.len(), 1);
+    let (fp, fs) = (&ep[0], &es[0]);
+    // Bitwise the same coefficients, intervals and R² in both orders.
+    assert_eq!(fp.fit_s, fs.fit_s);
+    assert_eq!(fp.fit_r, fs.fit_r);
+    // Every run reached a plateau and recovered: all nine in both fits.
+    let (s, r) = (fp.fit_s.as_ref().unwrap(), fp.fit_r.as_ref().unwrap());
+    assert!(fp.left_out.is_empty(), "{:?}", fp.left_out);
+    assert_eq!((s.n, r.n), (9, 9));
+    eprintln!("quick ensemble: tau_s {s:?}\n tau_r {r:?}");
+
+    // Physics: both viscosities slow both the response and the recovery (a, b > 0, each
+    // interval excluding 0), and the recovery depends more strongly on V than on η per unit
+    // (b_r/a_r > 1; the paper's is 5.1 at a = 12.5). The quick tier measured (a = 4):
+    // a_s 0.0175, b_s 0.106 (R² 0.83 at shear kt 3), a_r 0.074, b_r 0.57 (R² 0.91).
+    for f in [s, r] {
+        assert!(f.a - f.ci95[0] > 0.0 && f.b - f.ci95[1] > 0.0, "{f:?}");
+    }
+    assert!(r.b / r.a > 1.0, "{r:?}");
+    // The bilinear model of the recovery times fits well (paper: R² > 0.99 at a = 12.5;
+    // measured here at a = 4: see the snapshot); the response fit is poorer, as in the paper.
+    assert!(r.r2 > 0.9, "{r:?}");
+
+    // The artificial-viscosity twins (eq. 4.7): an elastic capsule at V* has nearly the
+    // viscoelastic capsule's kτ. Measured at a = 4: within 2.8 % (τ_r) and 1.9 % (τ_s) at
+    // shear kt 3; bound 5 %.
+    let md = std::fs::read_to_string(root.join("parallel").join("ensemble.md")).unwrap();
+    let mut twins = 0;
+    for line in md
+        .lines()
+        .filter(|l| l.starts_with("| V=") && l.ends_with("% |"))
+    {
+        let rel: f64 = line
+            .rsplit('|')
+            .nth(1)
+            .unwrap()
+            .trim()
+            .trim_end_matches('%')
+            .trim()
+            .parse()
+            .unwrap();
+        assert!(rel.abs() < 5.0, "{line}");
+        twins += 1;
+    }
+    assert_eq!(twins, 4, "{md}");
+
+    insta::assert_json_snapshot!(
+        "ensemble_quick",
+        serde_json::json!({
+            "k_tau_s": rounded(s),
+            "k_tau_r": rounded(r),
+            "b_over_a": [sig(s.b / s.a, 2), sig(r.b / r.a, 2)],
+            "k_tau_s_runs": rp.iter().map(|x| sig(x.s.as_ref().unwrap().k_tau, 3)).collect::<Vec<_>>(),
+            "k_tau_r_runs": rp.iter().map(|x| sig(x.r.as_ref().unwrap().k_tau, 3)).collect::<Vec<_>>(),
+        })
+    );
+    let _ = Which::BOTH;
+}
+
+#[test]
+fn ensemble_bad_input_is_named() {
+    let dir = out_dir("ensemble").join("bad");
+    std::fs::create_dir_all(&dir).unwrap();
+    std::fs::write(dir.join("base.toml"), BASE).unwrap();
+    // No varying parameter.
+    let e = Sweep::parse(
+        "base = \"base.toml\"\n[vary]\n\"physics.V\" = [2.0]\n",
+        &dir,
+    )
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("varies nothing"), "{e}");
+    // A bad value names the run and the field.
+    let e = Sweep::parse(
+        "base = \"base.toml\"\n[vary]\n\"physics.eta\" = [0.0, -1.0]\n",
+        &dir,
+    )
+    .unwrap()
+    .members()
+    .unwrap_err()
+    .to_string();
+    assert!(e.contains("eta=-1.0") && e.contains("eta"), "{e}");
+    // Too few runs for a bilinear fit with intervals: a message, no NaN.
+    let sc = capsule_lbm::scene::Scene::from_toml(BASE).unwrap();
+    let fake = |v: f64, eta: f64, tau: f64| {
+        let mut s = sc.clone();
+        s.physics.v = v;
+        s.physics.eta = eta;
+        Row {
+            label: format!("V={v} eta={eta}"),
+            dir: dir.clone(),
+            scene: s,
+            failed: None,
+            s: Ok(ensemble::Time {
+                k_tau: tau,
+                amplitude: 0.2,
+                r2: 1.0,
+                over_tau_e: tau,
+                over_tau_b: None,
+            }),
+            r: Err("D never reaches a plateau".into()),
+            wall_seconds: 1.0,
+        }
+    };
+    let rows = vec![
+        fake(1.0, 0.0, 0.5),
+        fake(2.0, 0.0, 0.6),
+        fake(1.0, 5.0, 0.7),
+    ];
+    let ens = ensemble::ensembles(&rows);
+    let m = ens[0].fit_s.as_ref().unwrap_err();
+    assert!(m.contains("3") && m.contains("4"), "{m}");
+    // A run whose fit failed is listed with its reason.
+    assert!(
+        ens[0]
+            .left_out
+            .iter()
+            .any(|l| l.contains("V=2 eta=0") && l.contains("plateau")),
+        "{:?}",
+        ens[0].left_out
+    );
+    let md = ensemble::write(&dir.join("report"), &rows, &ens, &[], &[]).unwrap();
+    assert!(md.contains("no fit") && !md.contains("NaN"), "{md}");
+}
