@@ -200,13 +200,45 @@ pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
         .map_err(|e| RunError::Output(format!("{}: {e}", out.join("scene.toml").display())))?;
     let scene = Scene::from_toml(&text).map_err(SimError::from)?;
     let mut sim = Simulation::new(&scene)?;
+    // A process killed while writing a file leaves its temp file (`.name.tmp-<pid>-<n>`, the
+    // size of the whole lattice for a checkpoint); repeated kills would fill the disk.
+    io::remove_stale_temp_files(out, &["checkpoint.bin", "timeseries.csv", "scene.toml"]);
     let ck = out.join("checkpoint.bin");
+    if !ck.exists() {
+        return restart_from_zero(sim, out, opts);
+    }
     let (step, st): (u64, State) = checkpoint::read(&ck, &key_of(&scene)).map_err(out_err)?;
     let (samples, secs) = restore(&mut sim, st)?;
     debug_assert_eq!(sim.step, step);
     let ts = TimeSeries::open_for_resume(&out.join("timeseries.csv"), &COLUMNS, step)
         .map_err(out_err)?;
     drive(sim, ts, samples, secs, out, opts)
+}
+
+/// `resume` of a run killed before its first checkpoint (or of a scene without
+/// checkpoints): nothing but the time series can have been written, and the run is
+/// deterministic, so it starts again from step 0. The time series is replaced only if it is
+/// this run's (its header is the one `run` writes), so a stray folder is not clobbered.
+fn restart_from_zero(sim: Simulation, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
+    let csv = out.join("timeseries.csv");
+    if let Ok(text) = std::fs::read_to_string(&csv) {
+        let first = text.lines().next().unwrap_or("");
+        if !text.is_empty() && first != COLUMNS.join(",") {
+            return Err(RunError::Output(format!(
+                "{} has no checkpoint.bin, and {} is not this run's time series (header {first:?}); nothing was changed",
+                out.display(),
+                csv.display()
+            )));
+        }
+    }
+    if !opts.quiet {
+        eprintln!(
+            "{}: no checkpoint yet (the run stopped before its first one); starting again from step 0",
+            out.display()
+        );
+    }
+    let ts = TimeSeries::create(&csv, &COLUMNS, Existing::Replace).map_err(out_err)?;
+    drive(sim, ts, Vec::new(), 0.0, out, opts)
 }
 
 fn drive(

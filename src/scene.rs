@@ -247,10 +247,77 @@ fn range(field: &str, v: Real, lo: Real, hi: Real, lo_open: bool) -> Result<(), 
     Ok(())
 }
 
+/// The dotted path (`physics.Ca`) of the deepest key whose name or value covers byte `pos`
+/// of `text`: the toml crate's deserialization errors carry a span but name only the last key
+/// (`unknown field \`foo\``), not the table it sits in. `None` for a syntax error (the text does
+/// not parse as TOML, so there is no key to name; the message gives line and column) or a
+/// position outside every key (e.g. a missing key at the top level).
+fn key_path_at(text: &str, pos: usize) -> Option<String> {
+    fn walk(t: &toml::de::DeTable<'_>, pos: usize, prefix: &str) -> Option<String> {
+        for (k, v) in t.iter() {
+            let path = if prefix.is_empty() {
+                k.get_ref().to_string()
+            } else {
+                format!("{prefix}.{}", k.get_ref())
+            };
+            if let toml::de::DeValue::Table(inner) = v.get_ref() {
+                if let Some(deeper) = walk(inner, pos, &path) {
+                    return Some(deeper);
+                }
+            }
+            if k.span().contains(&pos) || v.span().contains(&pos) {
+                return Some(path);
+            }
+        }
+        None
+    }
+    match toml::de::DeTable::parse(text) {
+        Ok(doc) => walk(doc.get_ref(), pos, ""),
+        Err(_) => key_path_on_line(text, pos),
+    }
+}
+
+/// For a syntax error, where there is no parsed document to search: the key of the line
+/// holding byte `pos` if it reads `key = ...`, under the last `[table]` header above it. A
+/// line that is not a simple key-value pair (a broken header, a multi-line value) gives
+/// `None`, and the message keeps only the toml crate's line and column.
+fn key_path_on_line(text: &str, pos: usize) -> Option<String> {
+    let pos = pos.min(text.len());
+    let start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
+    let end = text[pos..].find('\n').map_or(text.len(), |i| pos + i);
+    let (key, _) = text[start..end].split_once('=')?;
+    let key = key.trim();
+    let bare = |k: &str| {
+        !k.is_empty()
+            && k.chars()
+                .all(|c| c.is_ascii_alphanumeric() || c == '_' || c == '-')
+    };
+    if !bare(key) {
+        return None;
+    }
+    let table = text[..start].lines().rev().find_map(|l| {
+        let l = l.trim();
+        let name = l.strip_prefix('[')?.strip_suffix(']')?.trim();
+        Some((bare(name)).then(|| name.to_string()))
+    });
+    match table {
+        None => Some(key.to_string()),
+        Some(Some(t)) => Some(format!("{t}.{key}")),
+        Some(None) => None, // under an array of tables or a quoted/dotted header: do not guess
+    }
+}
+
 impl Scene {
-    /// Parses TOML text; unknown keys and wrong types are errors naming the key.
+    /// Parses TOML text; unknown keys and wrong types are errors naming the key by its whole
+    /// path (`physics.Ca`, `numerics.foo`), then the toml crate's message with line and column.
     pub fn from_toml(text: &str) -> Result<Scene, SceneError> {
-        toml::from_str(text).map_err(|e| SceneError::Parse(e.to_string().trim_end().to_string()))
+        toml::from_str(text).map_err(|e| {
+            let msg = e.to_string().trim_end().to_string();
+            match e.span().and_then(|s| key_path_at(text, s.start)) {
+                Some(path) => SceneError::Parse(format!("`{path}`: {msg}")),
+                None => SceneError::Parse(msg),
+            }
+        })
     }
 
     pub fn to_toml(&self) -> String {
@@ -401,11 +468,34 @@ mod tests {
         let e = Scene::from_toml("[physics]\nCa = 0.05\nca = 1\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("ca"), "{e}");
+        assert!(e.contains("`physics.ca`"), "{e}");
         let e = Scene::from_toml("[capsule]\nradius = \"big\"\n")
             .unwrap_err()
             .to_string();
-        assert!(e.contains("radius"), "{e}");
+        assert!(e.contains("`capsule.radius`"), "{e}");
+        let e = Scene::from_toml("[domain]\nsize_radii = [1.0, \"x\", 3.0]\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`domain.size_radii`"), "{e}");
+        let e = Scene::from_toml("physics = 3\n").unwrap_err().to_string();
+        assert!(e.contains("`physics`"), "{e}");
+        let e = Scene::from_toml("[physics\n").unwrap_err().to_string();
+        assert!(
+            e.contains("line 1") && !e.starts_with("scene file: `"),
+            "{e}"
+        );
+        // Syntax errors inside a value: the key of the line, under its table.
+        let e = Scene::from_toml("[capsule]\nmesh_level = 2\nradius = 4.0.0\n")
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("`capsule.radius`") && e.contains("line 3"),
+            "{e}"
+        );
+        let e = Scene::from_toml("[physics]\nCa = 0.1\nCa = 0.2\n")
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`physics.Ca`"), "{e}");
         let e = Scene::from_toml("[physics]\nCa = nan\n")
             .unwrap()
             .validate()

@@ -131,16 +131,24 @@ pub fn write<T: Serialize>(
     let seed = xxh64(&header, 0);
     super::replace_file(path, |w: &mut dyn Write| {
         w.write_all(&header)?;
-        let hashing = HashingWriter {
+        let mut hashing = HashingWriter {
             inner: &mut *w,
             hash: Xxh64::new(seed),
         };
-        let hashing = postcard::to_io(state, hashing).map_err(|e| {
-            std::io::Error::new(
-                std::io::ErrorKind::InvalidData,
-                format!("state does not serialize: {e}"),
-            )
-        })?;
+        // postcard reports any failed write as "the serialize buffer is full"; the I/O error
+        // itself (a full disk, a read-only file system) is what the user must see.
+        let mut logged = IoErrorLog {
+            inner: &mut hashing,
+            error: None,
+        };
+        if let Err(e) = postcard::to_io(state, &mut logged) {
+            return Err(logged.error.take().unwrap_or_else(|| {
+                std::io::Error::new(
+                    std::io::ErrorKind::InvalidData,
+                    format!("state does not serialize: {e}"),
+                )
+            }));
+        }
         if hashing.hash.total() != payload_len {
             return Err(std::io::Error::new(
                 std::io::ErrorKind::InvalidData,
@@ -151,6 +159,34 @@ pub fn write<T: Serialize>(
         w.write_all(&checksum.to_le_bytes())
     })
     .map_err(io_err)
+}
+
+/// Passes writes through and keeps the first I/O error, which postcard would replace by its
+/// own.
+struct IoErrorLog<W> {
+    inner: W,
+    error: Option<std::io::Error>,
+}
+
+impl<W: Write> Write for IoErrorLog<W> {
+    fn write(&mut self, buf: &[u8]) -> std::io::Result<usize> {
+        self.inner.write(buf).map_err(|e| self.keep(e))
+    }
+    fn write_all(&mut self, buf: &[u8]) -> std::io::Result<()> {
+        self.inner.write_all(buf).map_err(|e| self.keep(e))
+    }
+    fn flush(&mut self) -> std::io::Result<()> {
+        self.inner.flush().map_err(|e| self.keep(e))
+    }
+}
+
+impl<W> IoErrorLog<W> {
+    /// Records `e` (if it is the first) and hands back a copy for the caller.
+    fn keep(&mut self, e: std::io::Error) -> std::io::Error {
+        let copy = std::io::Error::new(e.kind(), e.to_string());
+        self.error.get_or_insert(e);
+        copy
+    }
 }
 
 /// Counts bytes, stores none.
@@ -339,6 +375,27 @@ mod tests {
             phase: "shear".into(),
             counter: 42,
         }
+    }
+
+    #[test]
+    fn a_failing_writer_reports_its_own_error() {
+        // postcard alone would say "The serialize buffer is full" for a full disk.
+        struct Full;
+        impl Write for Full {
+            fn write(&mut self, _: &[u8]) -> std::io::Result<usize> {
+                Err(std::io::Error::from_raw_os_error(28))
+            }
+            fn flush(&mut self) -> std::io::Result<()> {
+                Ok(())
+            }
+        }
+        let mut logged = IoErrorLog {
+            inner: Full,
+            error: None,
+        };
+        assert!(postcard::to_io(&sample(), &mut logged).is_err());
+        let e = logged.error.expect("the I/O error is kept");
+        assert_eq!(e.raw_os_error(), Some(28), "{e}");
     }
 
     #[test]

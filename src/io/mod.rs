@@ -89,6 +89,25 @@ fn temp_path(path: &Path) -> std::io::Result<PathBuf> {
     Ok(parent_dir(path).join(tmp_name))
 }
 
+/// Removes the temp files [`atomic_write`] leaves beside `dir/<name>` for each of `names`
+/// when its process is killed mid-write. Call it only while no other process writes into
+/// `dir` (e.g. when resuming a run). Best effort: a file that cannot be removed stays.
+pub fn remove_stale_temp_files(dir: &Path, names: &[&str]) {
+    let Ok(entries) = fs::read_dir(dir) else {
+        return;
+    };
+    for e in entries.flatten() {
+        let file = e.file_name();
+        let file = file.to_string_lossy();
+        if names
+            .iter()
+            .any(|n| file.starts_with(&format!(".{n}.tmp-")))
+        {
+            let _ = fs::remove_file(e.path());
+        }
+    }
+}
+
 fn parent_dir(path: &Path) -> &Path {
     match path.parent() {
         Some(p) if !p.as_os_str().is_empty() => p,
@@ -216,6 +235,27 @@ mod tests {
                 "{s}"
             );
         }
+    }
+
+    #[test]
+    fn stale_temp_files_are_removed_and_nothing_else() {
+        let dir = testutil::scratch("stale-temps");
+        for f in [
+            ".a.bin.tmp-123-0",
+            ".a.bin.tmp-9-4",
+            "a.bin",
+            ".b.csv.tmp-1-1",
+            "x.tmp-1",
+        ] {
+            fs::write(dir.join(f), b"x").unwrap();
+        }
+        remove_stale_temp_files(&dir, &["a.bin"]);
+        let mut names: Vec<_> = fs::read_dir(&dir)
+            .unwrap()
+            .map(|e| e.unwrap().file_name().into_string().unwrap())
+            .collect();
+        names.sort();
+        assert_eq!(names, [".b.csv.tmp-1-1", "a.bin", "x.tmp-1"]);
     }
 
     #[test]
