@@ -4,7 +4,8 @@
 //!
 //! Claims, each asserted exactly (no tolerance: the contract is byte identity):
 //!
-//! - **SIGKILL + resume**: a run killed with SIGKILL at a seeded pseudo-random moment and
+//! - **SIGKILL + resume**: a run killed with SIGKILL at a seeded pseudo-random moment (five
+//!   moments, one aimed before the first checkpoint, the others spread over the run) and
 //!   continued with `capsule resume` ends with the same `final_state_xxh64` (capsule nodes, SLS
 //!   history, lattice populations) and a byte-identical `timeseries.csv` as a run never
 //!   interrupted. The scene has η > 0 and a finite G, so the SLS history is part of the state.
@@ -236,13 +237,17 @@ fn sigkill_at_random_moments_then_resume_is_byte_identical() {
     let mut rng = Rng(0x5eed_fa17_0006);
     let mut report = Vec::new();
     let kills = 4;
-    // Rows 2 .. total - 3, in `kills` strata so the kills spread over the run (the first
-    // stratum holds the rows before the first checkpoint).
+    // Kill 0 aims before the first checkpoint (rows 2-3 of the ~5 before it; the delay may
+    // carry it past). Kills 1.. spread over rows 2 .. total - 3 in strata.
     let span = (total_rows - 5) / kills;
-    for k in 0..kills {
+    for k in 0..=kills {
         // Kill once the series has `target` rows, then after a further 0-19 ms: the moment
         // lands anywhere in a step (sampling, checkpoint writing, the lattice sweep).
-        let target = 2 + k * span + rng.below(span as u64) as usize;
+        let target = if k == 0 {
+            2 + rng.below(2) as usize
+        } else {
+            2 + (k - 1) * span + rng.below(span as u64) as usize
+        };
         let delay = Duration::from_millis(rng.below(20));
         let d = case_dir(&format!("kill-{k}"));
         let mut child = Command::new(BIN)
@@ -289,12 +294,65 @@ fn sigkill_at_random_moments_then_resume_is_byte_identical() {
             .into_keys()
             .filter(|n| n.contains(".tmp-"))
             .count();
+        let ck_text = if d.join("checkpoint.bin").exists() {
+            format!("checkpoint step {ck}")
+        } else {
+            "no checkpoint yet".into()
+        };
         report.push(format!(
-            "kill {k}: target row {target} + {delay:?}: last row step {last_row}, checkpoint step {ck}, {temps} temp file(s)"
+            "kill {k}: target row {target} + {delay:?}: last row step {last_row}, {ck_text}, {temps} temp file(s)"
         ));
         assert_resumes_to_reference(&d);
     }
     eprintln!("{}", report.join("\n"));
+}
+
+/// A kill while a checkpoint is being written: the folder is polled for the temp file
+/// `atomic_write` writes before its rename, and the run is killed as soon as one is seen. The
+/// old checkpoint must survive, and `resume` must remove the temp file and end byte-identical.
+#[test]
+fn sigkill_while_a_checkpoint_is_written_then_resume_is_byte_identical() {
+    let sc = scene_file(&case_dir("kill-mid-checkpoint-in"), SCENE);
+    let d = case_dir("kill-mid-checkpoint");
+    let mut child = Command::new(BIN)
+        .args([OsStr::new("run"), sc.as_os_str(), OsStr::new("--out")])
+        .arg(&d)
+        .arg("--quiet")
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap();
+    let temp = |d: &Path| {
+        std::fs::read_dir(d).ok().is_some_and(|rd| {
+            rd.flatten().any(|e| {
+                e.file_name()
+                    .to_string_lossy()
+                    .starts_with(".checkpoint.bin.tmp-")
+            })
+        })
+    };
+    // Skip the first checkpoint, so there is an old one to keep.
+    let mut seen = 0;
+    let mut was_temp = false;
+    while seen < 2 {
+        let now = temp(&d);
+        if now && !was_temp {
+            seen += 1;
+        }
+        was_temp = now;
+        assert!(
+            child.try_wait().unwrap().is_none(),
+            "the run ended before its second checkpoint was seen being written"
+        );
+    }
+    child.kill().unwrap();
+    child.wait().unwrap();
+    let left = temp(&d);
+    eprintln!(
+        "kill mid-checkpoint: checkpoint on disk at step {}, temp file left: {left}",
+        checkpoint::peek(&d.join("checkpoint.bin")).map_or(0, |h| h.step)
+    );
+    assert_resumes_to_reference(&d);
 }
 
 fn rows_in(ts: &[u8]) -> usize {

@@ -286,7 +286,7 @@ fn mutated_scenes_never_panic_and_refusals_name_the_field() {
 
     let mut runner = TestRunner::new(Config {
         cases: 20_000,
-        rng_seed: RngSeed::Fixed(0x5CE4E_F022),
+        rng_seed: RngSeed::Fixed(0x0005_CE4E_F022),
         failure_persistence: None,
         ..Config::default()
     });
