@@ -188,7 +188,8 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunE
     drive(sim, ts, Vec::new(), 0.0, out, opts)
 }
 
-/// Continues the run in `out` from its checkpoint.
+/// Continues the run in `out` from its checkpoint; without one (killed before its first),
+/// from step 0. A temp file left by a kill mid-write is removed.
 pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
     if out.join("summary.json").exists() {
         return Err(RunError::Output(format!(

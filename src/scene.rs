@@ -282,7 +282,10 @@ fn key_path_at(text: &str, pos: usize) -> Option<String> {
 /// line that is not a simple key-value pair (a broken header, a multi-line value) gives
 /// `None`, and the message keeps only the toml crate's line and column.
 fn key_path_on_line(text: &str, pos: usize) -> Option<String> {
-    let pos = pos.min(text.len());
+    let mut pos = pos.min(text.len());
+    while !text.is_char_boundary(pos) {
+        pos -= 1; // a span inside a multi-byte character must not make the slicing panic
+    }
     let start = text[..pos].rfind('\n').map_or(0, |i| i + 1);
     let end = text[pos..].find('\n').map_or(text.len(), |i| pos + i);
     let (key, _) = text[start..end].split_once('=')?;
