@@ -37,9 +37,10 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
-    /// Reports: `convergence` (paper Fig. 3; `--tier quick` or `full`).
+    /// Reports: `convergence` (paper Fig. 3; `--tier quick` or `full`), `extremes` (the
+    /// corners of the parameter space: completes or refused by `check`).
     Report {
-        /// Which report: `convergence`.
+        /// Which report: `convergence` or `extremes`.
         what: String,
         /// `quick` (coarse, about a minute) or `full` (the paper's resolutions, many hours).
         #[arg(long, default_value = "quick")]
@@ -171,7 +172,29 @@ fn report(what: &str, tier: &str, out: &std::path::Path, quiet: bool) -> Result<
             println!("report: {}", out.join("convergence.md").display());
             Ok(())
         }
-        w => Err(format!("unknown report `{w}`: expected `convergence`")),
+        "extremes" => {
+            // quick: a = 4, 320 triangles (the gate's); full: a = 6, 1280 triangles.
+            let (a, level) = if tier == Tier::Full {
+                (6.0, 3)
+            } else {
+                (4.0, 2)
+            };
+            let rows = capsule_lbm::report::extremes::report(out, a, level)?;
+            let bad = rows
+                .iter()
+                .filter(|(c, o)| !capsule_lbm::report::extremes::as_expected(c, o))
+                .count();
+            println!("report: {}", out.join("extremes.md").display());
+            if bad > 0 {
+                return Err(format!(
+                    "{bad} corners did not do what they were expected to"
+                ));
+            }
+            Ok(())
+        }
+        w => Err(format!(
+            "unknown report `{w}`: expected `convergence` or `extremes`"
+        )),
     }
 }
 
@@ -215,6 +238,15 @@ fn check(path: &std::path::Path, time_steps: u64) -> Result<(), String> {
     );
     println!("E_B                {:.6e}", u.e_b);
     println!("mu_s               {:.6e}", u.mu_s);
+    println!(
+        "membrane stiffness {:.4} of {} (elastic {:.4}, viscous {:.4}, bending {:.4}; explicit-step limit, lattice units; mesh edge {:.3} nodes)",
+        u.membrane_stiffness,
+        capsule_lbm::units::MAX_MEMBRANE_STIFFNESS,
+        u.stiffness_parts[0],
+        u.stiffness_parts[1],
+        u.stiffness_parts[2],
+        u.edge
+    );
     match (u.e_m, u.tau1) {
         (Some(e_m), Some(t1)) => {
             println!("E_m, tau_1         {e_m:.6e}, {t1:.3} steps (tau_1 = mu_s/E_m)")

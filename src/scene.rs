@@ -440,6 +440,7 @@ impl Scene {
         self.validate()?;
         let u = units::derive(
             self.capsule.radius,
+            self.capsule.mesh_level,
             self.domain.size_radii,
             &self.dimensionless(),
             self.numerics.tau,

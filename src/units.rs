@@ -57,6 +57,12 @@ pub struct LatticeUnits {
     pub tau1: Option<Real>,
     /// Spontaneous curvature (1/node).
     pub c0: Real,
+    /// Mean edge length of the undeformed mesh (nodes), from the equilateral estimate.
+    pub edge: Real,
+    /// The explicit membrane step's stiffness number (see [`membrane_stiffness`]) and its
+    /// three parts: elastic E_s, viscous (SLS or Kelvin–Voigt) and bending.
+    pub membrane_stiffness: Real,
+    pub stiffness_parts: [Real; 3],
     /// Steps of the shear and recovery phases.
     pub steps_shear: u64,
     pub steps_recovery: u64,
@@ -79,10 +85,54 @@ fn err(name: &str, value: impl std::fmt::Display, bound: impl Into<String>) -> U
     }
 }
 
+/// Largest stiffness number of the explicit membrane step (lattice units: ρ = h = dt = 1).
+///
+/// The nodes move by forward Euler with the fluid velocity (eq. 2.7), so a membrane force that
+/// is too stiff for the fluid mass inside the delta kernel overshoots from step to step. The
+/// limit was measured (`capsule report extremes`, and the runs quoted here) at a = 4–6,
+/// mesh levels 2–3, τ = 1–3, on the first 300–1000 steps: purely elastic capsules are stable at
+/// E_s = 8 and unstable from E_s = 11 at every τ (the limit does not depend on the viscosity);
+/// SLS capsules from E_s + μ_s(1 − e^{−1/τ₁}) = 6.8–7.5; Kelvin–Voigt from μ_s = 4.0–5.3
+/// (its dashpot uses the rate of the last step, a delayed force); bending from E_B/ℓ =
+/// 4.4–4.6 (ℓ the mesh edge). [`membrane_stiffness`] weights the three parts by the ratio of
+/// these limits to the elastic one, and a scene above this bound is refused by `check`.
+pub const MAX_MEMBRANE_STIFFNESS: Real = 8.0;
+/// Weights of [`membrane_stiffness`]: elastic limit / SLS limit, / Kelvin–Voigt, / bending.
+pub const STIFFNESS_WEIGHTS: [Real; 3] = [1.3, 2.0, 2.1];
+
+/// Mean edge of an icosphere of `level` on a sphere of radius `a`: 20·4^level equilateral
+/// triangles of total area 4πa².
+pub fn mesh_edge(a: Real, level: u32) -> Real {
+    let n = 20.0 * 4f64.powi(level as i32);
+    a * (16.0 * std::f64::consts::PI / (3f64.sqrt() * n)).sqrt()
+}
+
+/// The stiffness number S = E_s + w·(viscous part) + w_b E_B/ℓ of the explicit membrane step,
+/// in lattice units, and its three parts. The viscous part is μ_s(1 − e^{−1/τ₁}) for the SLS
+/// (the Maxwell branch's stiffness over one step, E_m·gain of recurrence 2.15) weighted by
+/// 1.3, or μ_s for Kelvin–Voigt weighted by 2.0. See [`MAX_MEMBRANE_STIFFNESS`].
+pub fn membrane_stiffness(
+    e_s: Real,
+    e_b: Real,
+    mu_s: Real,
+    tau1: Option<Real>,
+    edge: Real,
+) -> (Real, [Real; 3]) {
+    let visc = match tau1 {
+        Some(t1) => STIFFNESS_WEIGHTS[0] * mu_s * -(-1.0 / t1).exp_m1(),
+        None => STIFFNESS_WEIGHTS[1] * mu_s,
+    };
+    let bend = STIFFNESS_WEIGHTS[2] * e_b / edge;
+    (e_s + visc + bend, [e_s, visc, bend])
+}
+
 /// Derives the lattice parameters. `box_radii` is the domain in units of a (the paper:
-/// 10 × 10 × 8), `tau_outer` the outer relaxation time, `kt` the shear and recovery strains.
+/// 10 × 10 × 8), `mesh_level` the icosphere's, `tau_outer` the outer relaxation time, `kt`
+/// the shear and recovery strains.
+#[allow(clippy::too_many_arguments)]
 pub fn derive(
     a: Real,
+    mesh_level: u32,
     box_radii: [Real; 3],
     d: &Dimensionless,
     tau_outer: Real,
@@ -120,6 +170,29 @@ pub fn derive(
     } else {
         (None, None)
     };
+    let e_b = d.eb * a * a * e_s;
+    let edge = mesh_edge(a, mesh_level);
+    let (stiff, parts) = membrane_stiffness(e_s, e_b, mu_s, tau1, edge);
+    if !(stiff <= MAX_MEMBRANE_STIFFNESS) {
+        let names = [
+            "elastic (E_s: raise Ca, or lower tau or the radius)",
+            "membrane viscosity (lower eta or G, or the radius)",
+            "bending (lower Eb, or raise Ca)",
+        ];
+        let worst = (0..3)
+            .max_by(|&i, &j| parts[i].total_cmp(&parts[j]))
+            .unwrap();
+        let field = ["physics.Ca", "physics.eta", "physics.Eb"][worst];
+        let value = [d.ca, d.eta, d.eb][worst];
+        return Err(err(
+            field,
+            value,
+            format!(
+                "explicit membrane step unstable: stiffness number {stiff:.3} (elastic {:.3} + viscous {:.3} + bending {:.3}, lattice units) exceeds {MAX_MEMBRANE_STIFFNESS}; the largest part is {}",
+                parts[0], parts[1], parts[2], names[worst]
+            ),
+        ));
+    }
     Ok(LatticeUnits {
         a,
         nx,
@@ -133,11 +206,14 @@ pub fn derive(
         wall_speed,
         wall_mach: wall_speed * 3f64.sqrt(),
         e_s,
-        e_b: d.eb * a * a * e_s,
+        e_b,
         mu_s,
         e_m,
         tau1,
         c0: d.c0 / a,
+        edge,
+        membrane_stiffness: stiff,
+        stiffness_parts: parts,
         steps_shear: (shear_kt / k).round() as u64,
         steps_recovery: (recovery_kt / k).round() as u64,
     })
@@ -162,7 +238,7 @@ mod tests {
     #[test]
     fn round_trip_of_the_dimensionless_groups() {
         let d = paper();
-        let u = derive(12.5, [10.0, 10.0, 8.0], &d, 1.0, 10.0, 5.0).unwrap();
+        let u = derive(12.5, 4, [10.0, 10.0, 8.0], &d, 1.0, 10.0, 5.0).unwrap();
         assert_eq!((u.nx, u.ny, u.nz), (125, 125, 100));
         let mu_a = u.nu_outer;
         let close = |a: Real, b: Real| (a - b).abs() <= 1e-12 * b.abs();
@@ -184,13 +260,13 @@ mod tests {
     fn bad_inputs_name_the_field() {
         let mut d = paper();
         d.v = 0.001;
-        let e = derive(12.5, [10.0, 10.0, 8.0], &d, 0.51, 1.0, 1.0).unwrap_err();
+        let e = derive(12.5, 4, [10.0, 10.0, 8.0], &d, 0.51, 1.0, 1.0).unwrap_err();
         assert_eq!(e.name, "physics.V");
-        let e = derive(12.5, [10.0, 10.0, 8.0], &paper(), 0.5, 1.0, 1.0).unwrap_err();
+        let e = derive(12.5, 4, [10.0, 10.0, 8.0], &paper(), 0.5, 1.0, 1.0).unwrap_err();
         assert_eq!(e.name, "numerics.tau");
         let mut d = paper();
         d.re = 500.0;
-        let e = derive(12.5, [10.0, 10.0, 8.0], &d, 1.0, 1.0, 1.0).unwrap_err();
+        let e = derive(12.5, 4, [10.0, 10.0, 8.0], &d, 1.0, 1.0, 1.0).unwrap_err();
         assert_eq!(e.name, "physics.Re");
     }
 }

@@ -9,8 +9,9 @@
 //! The Kelvin–Voigt law itself (`G = inf`) cannot be the reference here: its membrane
 //! viscosity μ_s = η a μ_c (20 in lattice units at a = 6) enters the explicit coupling as a
 //! dashpot, and the run inverts an element within ten steps, at a = 6 (step 9) and at the
-//! paper's a = 12.5 (step 10) alike; an SLS with G = 1000 inverts at step 85 (a = 6). The
-//! test `kelvin_voigt_is_explicitly_unstable_at_eta_10` pins that present behaviour. The limit
+//! paper's a = 12.5 (step 10) alike; an SLS with G = 1000 inverts at step 85 (a = 6). Both are
+//! above the explicit membrane step's measured limit and `check` now refuses them
+//! (`kelvin_voigt_at_eta_10_is_refused_by_check`; the limit: `capsule report extremes`). The limit
 //! D_∞ is therefore estimated from the four SLS runs by a least-squares fit of
 //! D_G = D_∞ + C G^{−p}; the differences |D_G − D_∞| and their observed order in 1/G are
 //! reported, and the successive differences D_G − D_G' must shrink. Measured: they do, but at
@@ -170,25 +171,20 @@ fn sls_to_kelvin_voigt_quick() {
 const ORDER_LO: f64 = 0.25;
 const ORDER_HI: f64 = 0.40;
 
-/// Present behaviour (see the module doc): the explicit Kelvin–Voigt dashpot at η = 10 inverts
-/// an element within ten steps at a = 6; the error names the step and the element.
+/// The explicit Kelvin–Voigt dashpot at η = 10 (μ_s = 20 at a = 6) inverted an element within
+/// ten steps (step 9 at a = 6, step 10 at a = 12.5): it is far above the explicit membrane
+/// step's limit (Kelvin–Voigt measured stable at μ_s = 4.0, unstable from 5.3, see
+/// `capsule_lbm::units::MAX_MEMBRANE_STIFFNESS`), so `check` now refuses the scene before any
+/// step, naming η and the bound.
 #[test]
-fn kelvin_voigt_is_explicitly_unstable_at_eta_10() {
+fn kelvin_voigt_at_eta_10_is_refused_by_check() {
     let scene = Scene::from_toml(&scene(f64::INFINITY, 6.0, 3, 1.5, KT)).unwrap();
-    let mut sim = Simulation::new(&scene).unwrap();
-    assert!(sim.units.tau1.is_none(), "G = inf is the Kelvin-Voigt law");
-    let e = loop {
-        if let Err(e) = sim.advance() {
-            break e.to_string();
-        }
-        assert!(
-            sim.step < 50,
-            "Kelvin-Voigt at eta = 10 now runs: use it as the reference"
-        );
-    };
+    let e = Simulation::new(&scene).err().expect("refused").to_string();
     eprintln!("{e}");
     assert!(
-        e.starts_with("step ") && e.contains("element") && e.contains("inverted"),
+        e.contains("physics.eta")
+            && e.contains("explicit membrane step")
+            && e.contains("exceeds 8"),
         "{e}"
     );
 }

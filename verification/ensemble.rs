@@ -84,8 +84,8 @@ fn ensemble_chain_quick() {
 
     // Physics: both viscosities slow both the response and the recovery (a, b > 0, each
     // interval excluding 0), and the recovery depends more strongly on V than on η per unit
-    // (b_r/a_r > 1; the paper's is 5.1 at a = 12.5). The quick tier measured (a = 4):
-    // a_s 0.0175, b_s 0.106 (R² 0.83 at shear kt 3), a_r 0.074, b_r 0.57 (R² 0.91).
+    // (b_r/a_r > 1; the paper's is 5.1 at a = 12.5). Measured here (a = 4): a_s 0.027,
+    // b_s 0.179 (R² 0.938), a_r 0.075, b_r 0.59 (R² 0.906).
     for f in [s, r] {
         assert!(f.a - f.ci95[0] > 0.0 && f.b - f.ci95[1] > 0.0, "{f:?}");
     }
@@ -93,10 +93,17 @@ fn ensemble_chain_quick() {
     // The bilinear model of the recovery times fits well (paper: R² > 0.99 at a = 12.5;
     // measured here at a = 4: see the snapshot); the response fit is poorer, as in the paper.
     assert!(r.r2 > 0.9, "{r:?}");
+    // With the membrane viscosity scaled by the OUTER viscosity, η_a = μ_s/(a μ_a) = Vη, the
+    // recovery times are bilinear to R² 0.9991 (measured; 0.906 with the paper's η =
+    // μ_s/(a μ_c)): the paper's R² > 0.99 for kτ_r points to η_a. Bound: 0.99, the paper's.
+    let ra = fp.fit_r_mu_a.as_ref().unwrap();
+    assert!(ra.r2 > 0.99 && ra.r2 > r.r2, "{ra:?}");
+    assert_eq!(fp.fit_r_mu_a, fs.fit_r_mu_a);
+    assert_eq!(fp.fit_s_mu_a, fs.fit_s_mu_a);
 
     // The artificial-viscosity twins (eq. 4.7): an elastic capsule at V* has nearly the
-    // viscoelastic capsule's kτ. Measured at a = 4: within 2.8 % (τ_r) and 1.9 % (τ_s) at
-    // shear kt 3; bound 5 %.
+    // viscoelastic capsule's kτ. Measured at a = 4: within 3.1 % (τ_r) and 1.5 % (τ_s);
+    // bound 5 %.
     let md = std::fs::read_to_string(root.join("parallel").join("ensemble.md")).unwrap();
     let mut twins = 0;
     for line in md
@@ -123,6 +130,8 @@ fn ensemble_chain_quick() {
             "k_tau_s": rounded(s),
             "k_tau_r": rounded(r),
             "b_over_a": [sig(s.b / s.a, 2), sig(r.b / r.a, 2)],
+            "k_tau_s_eta_a": rounded(fp.fit_s_mu_a.as_ref().unwrap()),
+            "k_tau_r_eta_a": rounded(ra),
             "k_tau_s_runs": rp.iter().map(|x| sig(x.s.as_ref().unwrap().k_tau, 3)).collect::<Vec<_>>(),
             "k_tau_r_runs": rp.iter().map(|x| sig(x.r.as_ref().unwrap().k_tau, 3)).collect::<Vec<_>>(),
         })

@@ -14,6 +14,7 @@ mod capsule_sls;
 mod capsule_viscosity_ratio;
 mod common;
 mod ensemble;
+mod extremes;
 mod faults;
 mod helfrich;
 mod ibm_identities;

@@ -142,6 +142,11 @@ pub struct Ensemble {
     pub fit_s: Result<Bilinear, String>,
     /// Eq. 4.6 fit, or why there is none.
     pub fit_r: Result<Bilinear, String>,
+    /// The same two fits with the membrane viscosity scaled by the outer fluid's viscosity,
+    /// η_a = μ_s/(a μ_a) = Vη, in place of the paper's η = μ_s/(a μ_c): a diagnostic of which
+    /// definition makes the times bilinear.
+    pub fit_s_mu_a: Result<Bilinear, String>,
+    pub fit_r_mu_a: Result<Bilinear, String>,
     /// Runs left out of a fit, and why.
     pub left_out: Vec<String>,
 }
@@ -193,20 +198,25 @@ pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
         .map(|idx| {
             let sc = &rows[idx[0]].scene;
             let mut left_out = Vec::new();
-            let mut fit = |which: Which| -> Result<Bilinear, String> {
+            let mut fit = |which: Which, outer: bool| -> Result<Bilinear, String> {
                 let mut x = (Vec::new(), Vec::new(), Vec::new());
                 for &i in &idx {
                     match rows[i].time(which) {
                         Ok(t) => {
-                            x.0.push(rows[i].eta());
+                            x.0.push(if outer {
+                                rows[i].eta() * rows[i].v()
+                            } else {
+                                rows[i].eta()
+                            });
                             x.1.push(rows[i].v());
                             x.2.push(t.k_tau);
                         }
-                        Err(e) => left_out.push(format!(
+                        Err(e) if !outer => left_out.push(format!(
                             "{} (kτ_{}): {e}",
                             rows[i].label,
                             which.sub()
                         )),
+                        Err(_) => {}
                     }
                 }
                 let distinct = |v: &[Real]| {
@@ -225,8 +235,10 @@ pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
                 }
                 fits::bilinear(&x.0, &x.1, &x.2).map_err(|e| e.to_string())
             };
-            let fit_s = fit(Which::Response);
-            let fit_r = fit(Which::Recovery);
+            let fit_s = fit(Which::Response, false);
+            let fit_r = fit(Which::Recovery, false);
+            let fit_s_mu_a = fit(Which::Response, true);
+            let fit_r_mu_a = fit(Which::Recovery, true);
             Ensemble {
                 name: ensemble_name(sc),
                 short: format!("Ca = {}, Eb = {}", sc.physics.ca, sc.physics.eb),
@@ -235,6 +247,8 @@ pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
                 rows: idx,
                 fit_s,
                 fit_r,
+                fit_s_mu_a,
+                fit_r_mu_a,
                 left_out,
             }
         })
@@ -377,6 +391,64 @@ fn closest_pair(rows: &[Row], which: Which) -> Option<(usize, usize, Real)> {
     best
 }
 
+/// The Table 1 rows of every ensemble (with the paper's η, or with η_a = Vη when `outer`),
+/// each followed by the paper's row where one exists and whether the 95 % intervals overlap.
+fn table1_rows(md: &mut String, ens: &[Ensemble], outer: bool, msgs: &mut Vec<String>) {
+    md.push_str("| kτ | a | b | c | R² | b/a | runs |\n|---|---|---|---|---|---|---|\n");
+    for (gi, e) in ens.iter().enumerate() {
+        for which in Which::BOTH {
+            let head = format!("kτ_{}({}) [ensemble {gi}]", which.sub(), e.short);
+            let fit = match (which, outer) {
+                (Which::Response, false) => &e.fit_s,
+                (Which::Recovery, false) => &e.fit_r,
+                (Which::Response, true) => &e.fit_s_mu_a,
+                (Which::Recovery, true) => &e.fit_r_mu_a,
+            };
+            match fit {
+                Ok(f) => {
+                    let _ = writeln!(
+                        md,
+                        "| {head} | {} | {} | {} | {:.4} | {:.2} | {} |",
+                        pm(f.a, f.ci95[0]),
+                        pm(f.b, f.ci95[1]),
+                        pm(f.c, f.ci95[2]),
+                        f.r2,
+                        f.b / f.a,
+                        f.n
+                    );
+                    if let Some(p) = table1(which, e.ca, e.eb) {
+                        let agree: Vec<&str> = (0..3)
+                            .map(|k| {
+                                let ours = [f.a, f.b, f.c][k];
+                                if (ours - p.coef[k]).abs() <= f.ci95[k] + p.ci95[k] {
+                                    "overlap"
+                                } else {
+                                    "DISJOINT"
+                                }
+                            })
+                            .collect();
+                        let _ = writeln!(
+                            md,
+                            "| paper, Table 1 | {} ({}) | {} ({}) | {} ({}) | | {:.2} | |",
+                            pm(p.coef[0], p.ci95[0]),
+                            agree[0],
+                            pm(p.coef[1], p.ci95[1]),
+                            agree[1],
+                            pm(p.coef[2], p.ci95[2]),
+                            agree[2],
+                            p.coef[1] / p.coef[0]
+                        );
+                    }
+                }
+                Err(m) => {
+                    let _ = writeln!(md, "| {head} | — | — | — | — | — | {} |", e.rows.len());
+                    msgs.push(format!("{head}: no fit: {m}"));
+                }
+            }
+        }
+    }
+}
+
 /// Writes `runs.csv`, `ensemble.json`, `ensemble.md` and the plots into `out`. `twins` are
 /// the twin runs with their rows (same order).
 pub fn write(
@@ -470,56 +542,13 @@ pub fn write(
             let _ = writeln!(md, "- FAILED {}: {e}", r.label);
         }
     }
-    // Table 1.
+    // Table 1, with the paper's definition of η and with η_a = Vη.
     md.push_str("\n## Bilinear fits, eqs. 4.5–4.6 (layout of the paper's Table 1)\n\n");
-    md.push_str("| kτ | a | b | c | R² | b/a | runs |\n|---|---|---|---|---|---|---|\n");
+    md.push_str("With the paper's definition η = μ_s/(a μ_c):\n\n");
     let mut msgs = Vec::new();
-    for (gi, e) in ens.iter().enumerate() {
-        for which in Which::BOTH {
-            let head = format!("kτ_{}({}) [ensemble {gi}]", which.sub(), e.short);
-            match e.fit(which) {
-                Ok(f) => {
-                    let _ = writeln!(
-                        md,
-                        "| {head} | {} | {} | {} | {:.4} | {:.2} | {} |",
-                        pm(f.a, f.ci95[0]),
-                        pm(f.b, f.ci95[1]),
-                        pm(f.c, f.ci95[2]),
-                        f.r2,
-                        f.b / f.a,
-                        f.n
-                    );
-                    if let Some(p) = table1(which, e.ca, e.eb) {
-                        let agree: Vec<&str> = (0..3)
-                            .map(|k| {
-                                let ours = [f.a, f.b, f.c][k];
-                                if (ours - p.coef[k]).abs() <= f.ci95[k] + p.ci95[k] {
-                                    "overlap"
-                                } else {
-                                    "DISJOINT"
-                                }
-                            })
-                            .collect();
-                        let _ = writeln!(
-                            md,
-                            "| paper, Table 1 | {} ({}) | {} ({}) | {} ({}) | | {:.2} | |",
-                            pm(p.coef[0], p.ci95[0]),
-                            agree[0],
-                            pm(p.coef[1], p.ci95[1]),
-                            agree[1],
-                            pm(p.coef[2], p.ci95[2]),
-                            agree[2],
-                            p.coef[1] / p.coef[0]
-                        );
-                    }
-                }
-                Err(m) => {
-                    let _ = writeln!(md, "| {head} | — | — | — | — | — | {} |", e.rows.len());
-                    msgs.push(format!("{head}: no fit: {m}"));
-                }
-            }
-        }
-    }
+    table1_rows(&mut md, ens, false, &mut msgs);
+    md.push_str("\nThe same fits with the membrane viscosity scaled by the outer viscosity, η_a = μ_s/(a μ_a) = Vη: a higher R² here says the times are bilinear in V and η_a rather than in V and η.\n\n");
+    table1_rows(&mut md, ens, true, &mut Vec::new());
     md.push('\n');
     for m in &msgs {
         let _ = writeln!(md, "- {m}");

@@ -2,5 +2,6 @@
 
 pub mod convergence;
 pub mod ensemble;
+pub mod extremes;
 pub mod plot;
 pub mod reference;
