@@ -77,6 +77,13 @@ enum Cmd {
         /// Coupled steps timed to estimate the wall time (0: no timing).
         #[arg(long, default_value_t = 10)]
         time_steps: u64,
+        /// The speed-accuracy map (`capsule report tradeoff`) for the expected error.
+        #[arg(long, default_value = "reports/tradeoff/tradeoff.json")]
+        map: PathBuf,
+        /// Relative D error to reach: prints the radius the map's law needs and the cheapest
+        /// mapped run that reached it.
+        #[arg(long)]
+        target_error: Option<f64>,
     },
     /// Lattice-only demo: plane Poiseuille flow between resting walls, against the exact
     /// parabola with the scheme's slip constant.
@@ -99,7 +106,38 @@ enum Cmd {
 fn main() {
     let cli = Cli::parse();
     let res = match cli.cmd {
-        Cmd::Check { scene, time_steps } => check(&scene, time_steps),
+        Cmd::Check {
+            scene,
+            time_steps,
+            map,
+            target_error,
+        } => check(&scene, time_steps).and_then(|_| {
+            if let Some(e) = target_error {
+                if !(e > 0.0 && e.is_finite()) {
+                    return Err(format!("--target-error {e}: must be a positive relative error, e.g. 0.01"));
+                }
+            }
+            match std::fs::read_to_string(&map) {
+                Ok(t) => {
+                    let m: capsule_lbm::report::tradeoff::Map = serde_json::from_str(&t)
+                        .map_err(|e| format!("{}: {e}", map.display()))?;
+                    let sc = read_scene(&scene)?;
+                    for l in capsule_lbm::report::tradeoff::estimate(
+                        &m,
+                        sc.physics.eta > 0.0,
+                        sc.capsule.radius,
+                        target_error,
+                    ) {
+                        println!("{l}");
+                    }
+                }
+                Err(_) => println!(
+                    "expected error     no speed-accuracy map at {} (run `capsule report tradeoff --tier full --out reports/tradeoff`)",
+                    map.display()
+                ),
+            }
+            Ok(())
+        }),
         Cmd::Run { scene, out, quiet } => read_scene(&scene).and_then(|s| {
             let opts = RunOptions {
                 quiet,
@@ -172,6 +210,14 @@ fn report(what: &str, tier: &str, out: &std::path::Path, quiet: bool) -> Result<
             println!("report: {}", out.join("convergence.md").display());
             Ok(())
         }
+        "tradeoff" => {
+            let map = capsule_lbm::report::tradeoff::report(out, tier == Tier::Quick, quiet)?;
+            for r in &map.references {
+                println!("{}: reference D = {:.5} ({})", r.case, r.d_stop, r.how);
+            }
+            println!("report: {}", out.join("tradeoff.md").display());
+            Ok(())
+        }
         "extremes" => {
             // quick: a = 4, 320 triangles (the gate's); full: a = 6, 1280 triangles.
             let (a, level) = if tier == Tier::Full {
@@ -193,7 +239,7 @@ fn report(what: &str, tier: &str, out: &std::path::Path, quiet: bool) -> Result<
             Ok(())
         }
         w => Err(format!(
-            "unknown report `{w}`: expected `convergence` or `extremes`"
+            "unknown report `{w}`: expected `convergence`, `extremes` or `tradeoff`"
         )),
     }
 }

@@ -30,3 +30,4 @@ mod membrane_invariants;
 mod membrane_stretch;
 mod scene_fuzz;
 mod sls;
+mod tradeoff;

@@ -5,3 +5,4 @@ pub mod ensemble;
 pub mod extremes;
 pub mod plot;
 pub mod reference;
+pub mod tradeoff;

@@ -1,0 +1,498 @@
+//! `capsule report tradeoff`: the speed–accuracy map (issue 6). For the paper's base capsule
+//! (Ca = 0.05, V = 1, η = 0, Eb = 0) and a viscoelastic one (η = 10, G = 50), each knob a user
+//! turns is varied one at a time from a coarse base (capsule radius, mesh level, outer τ, Re,
+//! delta kernel, forcing, start/stop mode), and the error of D_xy at the stop and of kτ_s and
+//! kτ_r against the best available reference is set against the cost (cell updates and wall
+//! time, each run on one lattice thread). The reference of each quantity is the Richardson
+//! extrapolation in 1/a through the three largest radii when they are monotone, the largest
+//! radius otherwise; the published Ramanujan & Pozrikidis value is shown beside it.
+//!
+//! Outputs: `tradeoff.md` (the table, the references, the Pareto front of D error against
+//! wall time), `tradeoff.json` (read by `capsule check` for its error estimate) and one
+//! work–precision plot per case.
+
+use crate::report::convergence::richardson;
+use crate::report::plot::{Plot, Series};
+use crate::sweep::{self, Member, Status};
+use crate::Real;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One run of the map.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Point {
+    pub case: String,
+    pub knob: String,
+    /// The knob's setting, e.g. `radius = 6`.
+    pub setting: String,
+    pub radius: Real,
+    pub mesh_level: u32,
+    pub tau: Real,
+    pub re: Real,
+    pub d_stop: Real,
+    pub k_tau_s: Option<Real>,
+    pub k_tau_r: Option<Real>,
+    pub cell_updates: Real,
+    pub wall_seconds: Real,
+    /// Relative errors against the case's reference (filled by the report).
+    pub err_d: Real,
+    pub err_s: Option<Real>,
+    pub err_r: Option<Real>,
+    pub pareto: bool,
+}
+
+/// The reference values of one case.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Reference {
+    pub case: String,
+    pub d_stop: Real,
+    pub k_tau_s: Option<Real>,
+    pub k_tau_r: Option<Real>,
+    /// How each was obtained.
+    pub how: String,
+}
+
+/// The map as written to `tradeoff.json`.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Map {
+    pub tier: String,
+    pub base: String,
+    pub points: Vec<Point>,
+    pub references: Vec<Reference>,
+    /// err_D(a) = C a^−p fitted to each case's radius knob: (case, C, p).
+    pub radius_law: Vec<(String, Real, Real)>,
+    /// (physics, ms per coupled step, extra over the base step as a fraction) at the paper's
+    /// resolution (full tier only).
+    #[serde(default)]
+    pub physics_costs: Vec<(String, Real, Real)>,
+}
+
+type Setting = (&'static str, &'static str, Vec<(&'static str, toml::Value)>);
+
+fn knobs(quick: bool) -> Vec<Setting> {
+    use toml::Value::{Float as F, Integer as I, String as S};
+    let s = |x: &str| S(x.to_string());
+    let mut v: Vec<Setting> = Vec::new();
+    let radii: &[Real] = if quick {
+        &[3.0, 4.0, 5.0]
+    } else {
+        &[4.0, 5.0, 6.0, 8.0]
+    };
+    for &a in radii {
+        v.push(("radius", "", vec![("capsule.radius", F(a))]));
+    }
+    if quick {
+        return v;
+    }
+    for l in [2, 4] {
+        v.push(("mesh level", "", vec![("capsule.mesh_level", I(l))]));
+    }
+    for t in [1.0, 1.5, 3.0] {
+        v.push(("tau", "", vec![("numerics.tau", F(t))]));
+    }
+    v.push(("Re", "", vec![("physics.Re", F(0.01))]));
+    v.push(("Re", "", vec![("physics.Re", F(0.1))]));
+    // Re = 0.5 needs a smaller τ for the wall Mach number.
+    v.push((
+        "Re",
+        "tau 0.8",
+        vec![("physics.Re", F(0.5)), ("numerics.tau", F(0.8))],
+    ));
+    v.push(("kernel", "", vec![("numerics.kernel", s("peskin4"))]));
+    v.push(("forcing", "", vec![("numerics.forcing", s("guo"))]));
+    v.push(("start/stop", "", vec![("protocol.start", s("walls"))]));
+    v
+}
+
+fn base(quick: bool, viscoelastic: bool) -> String {
+    let (a, level, shear, rec) = if quick {
+        (4.0, 2, 3.0, 1.5)
+    } else {
+        (5.0, 3, 5.0, 4.0)
+    };
+    let visc = if viscoelastic {
+        "eta = 10.0\nG = 50.0\n"
+    } else {
+        ""
+    };
+    format!("[capsule]\nradius = {a}\nmesh_level = {level}\n[physics]\nCa = 0.05\n{visc}[protocol]\nshear_kt = {shear}\nrecovery_kt = {rec}\n[numerics]\ntau = 2.0\n[output]\ncheckpoint_every_kt = 1.0\n")
+}
+
+fn label(set: &[(&str, toml::Value)]) -> String {
+    set.iter()
+        .map(|(k, v)| format!("{} = {}", k.rsplit('.').next().unwrap(), v))
+        .collect::<Vec<_>>()
+        .join(", ")
+}
+
+/// Runs (or reuses) the map's runs in `out/runs`, two at a time on one thread each, and
+/// writes the report. `quick`: a = 3–5 and the radius knob only (the gate's).
+pub fn report(out: &Path, quick: bool, quiet: bool) -> Result<Map, String> {
+    let cases = [("elastic", false), ("viscoelastic", true)];
+    let mut members: Vec<Member> = Vec::new();
+    let mut meta = Vec::new();
+    for (case, visc) in cases {
+        let base_t: toml::Table = toml::from_str(&base(quick, visc)).map_err(|e| e.to_string())?;
+        let ks = knobs(quick);
+        // The viscoelastic case turns the resolution knobs only.
+        for (knob, note, set) in ks
+            .into_iter()
+            .filter(|k| !visc || k.0 == "radius" || k.0 == "mesh level")
+        {
+            let mut t = base_t.clone();
+            for (k, v) in &set {
+                sweep::set_path(&mut t, k, v.clone()).map_err(|e| e.to_string())?;
+            }
+            let mut l = label(&set);
+            if !note.is_empty() {
+                l = format!("{l} ({note})");
+            }
+            let m = sweep::member(format!("{case} {l}"), &t).map_err(|e| e.to_string())?;
+            if members.iter().any(|x: &Member| x.dir_name == m.dir_name) {
+                continue;
+            }
+            meta.push((case.to_string(), knob.to_string(), l));
+            members.push(m);
+        }
+    }
+    let jobs = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2);
+    let status = sweep::run_members(&members, &sweep::runs_dir(out), jobs, 1, quiet)
+        .map_err(|e| e.to_string())?;
+    let mut points = Vec::new();
+    for ((m, st), (case, knob, setting)) in members.iter().zip(&status).zip(meta) {
+        if let Status::Failed(e) = st {
+            return Err(format!("{}: {e}", m.label));
+        }
+        let p = sweep::runs_dir(out).join(&m.dir_name).join("summary.json");
+        let v: serde_json::Value = serde_json::from_str(
+            &std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?,
+        )
+        .map_err(|e| e.to_string())?;
+        let f = |ptr: &str| v.pointer(ptr).and_then(|x| x.as_f64());
+        points.push(Point {
+            case,
+            knob,
+            setting,
+            radius: m.scene.capsule.radius,
+            mesh_level: m.scene.capsule.mesh_level,
+            tau: m.scene.numerics.tau,
+            re: m.scene.physics.re,
+            d_stop: f("/at_stop/D_xy").ok_or("no D")?,
+            k_tau_s: f("/response_fit/k_tau"),
+            k_tau_r: f("/recovery_fit/k_tau"),
+            cell_updates: f("/cost/cell_updates").unwrap_or(Real::NAN),
+            wall_seconds: f("/cost/wall_seconds").unwrap_or(Real::NAN),
+            err_d: Real::NAN,
+            err_s: None,
+            err_r: None,
+            pareto: false,
+        });
+    }
+    let mut map = Map {
+        tier: if quick { "quick".into() } else { "full".into() },
+        base: base(quick, false),
+        points,
+        references: Vec::new(),
+        radius_law: Vec::new(),
+        physics_costs: Vec::new(),
+    };
+    analyse(&mut map);
+    if !quick {
+        // What each optional physics costs, at the paper's resolution.
+        map.physics_costs = physics_costs(12.5, 4, 20)?;
+    }
+    write(out, &map)?;
+    Ok(map)
+}
+
+/// Fills the references, errors, Pareto flags and the radius laws.
+pub fn analyse(map: &mut Map) {
+    let cases: Vec<String> = {
+        let mut c: Vec<String> = map.points.iter().map(|p| p.case.clone()).collect();
+        c.dedup();
+        c
+    };
+    for case in cases {
+        let mut radius: Vec<&Point> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case && p.knob == "radius")
+            .collect();
+        radius.sort_by(|a, b| a.radius.total_cmp(&b.radius));
+        let n = radius.len();
+        let extrapolate = |get: &dyn Fn(&Point) -> Option<Real>| -> (Option<Real>, &'static str) {
+            if n >= 3 {
+                let h = [
+                    1.0 / radius[n - 3].radius,
+                    1.0 / radius[n - 2].radius,
+                    1.0 / radius[n - 1].radius,
+                ];
+                if let (Some(a), Some(b), Some(c)) =
+                    (get(radius[n - 3]), get(radius[n - 2]), get(radius[n - 1]))
+                {
+                    if let Some(r) = richardson(h, [a, b, c]) {
+                        return (
+                            Some(r.d_extrapolated),
+                            "Richardson in 1/a through the three largest radii",
+                        );
+                    }
+                    return (
+                        Some(c),
+                        "the largest radius (the three largest are not monotone)",
+                    );
+                }
+            }
+            (
+                n.checked_sub(1).and_then(|i| get(radius[i])),
+                "the largest radius",
+            )
+        };
+        let (d, how_d) = extrapolate(&|p| Some(p.d_stop));
+        let (s, how_s) = extrapolate(&|p| p.k_tau_s);
+        let (r, how_r) = extrapolate(&|p| p.k_tau_r);
+        let law = if n >= 3 {
+            let h = [
+                1.0 / radius[n - 3].radius,
+                1.0 / radius[n - 2].radius,
+                1.0 / radius[n - 1].radius,
+            ];
+            richardson(
+                h,
+                [
+                    radius[n - 3].d_stop,
+                    radius[n - 2].d_stop,
+                    radius[n - 1].d_stop,
+                ],
+            )
+            .map(|r| {
+                let c = (radius[n - 1].d_stop - r.d_extrapolated) / h[2].powf(r.order);
+                ((c / r.d_extrapolated).abs(), r.order)
+            })
+        } else {
+            None
+        };
+        drop(radius);
+        let Some(d) = d else { continue };
+        for p in map.points.iter_mut().filter(|p| p.case == case) {
+            p.err_d = ((p.d_stop - d) / d).abs();
+            p.err_s = p.k_tau_s.zip(s).map(|(x, y)| ((x - y) / y).abs());
+            p.err_r = p.k_tau_r.zip(r).map(|(x, y)| ((x - y) / y).abs());
+        }
+        // Pareto front of (wall seconds, D error): no other run is both cheaper and closer.
+        let pts: Vec<(Real, Real)> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case)
+            .map(|p| (p.wall_seconds, p.err_d))
+            .collect();
+        for p in map.points.iter_mut().filter(|p| p.case == case) {
+            p.pareto = !pts.iter().any(|&(w, e)| {
+                w <= p.wall_seconds && e <= p.err_d && (w < p.wall_seconds || e < p.err_d)
+            });
+        }
+        // err_D(a) = C a^−p: from the Richardson fit D(1/a) = D∞ + C' a^−p when it exists
+        // (C = |C'|/D∞), else a least-squares line through the radius knob's errors without
+        // the reference run itself.
+        let law = law.or_else(|| {
+            let xy: Vec<(Real, Real)> = map
+                .points
+                .iter()
+                .filter(|p| p.case == case && p.knob == "radius" && p.err_d > 0.0)
+                .map(|p| (p.radius.ln(), p.err_d.ln()))
+                .collect();
+            (xy.len() >= 2).then(|| {
+                let m = xy.len() as Real;
+                let (mx, my) = (
+                    xy.iter().map(|v| v.0).sum::<Real>() / m,
+                    xy.iter().map(|v| v.1).sum::<Real>() / m,
+                );
+                let sxy: Real = xy.iter().map(|v| (v.0 - mx) * (v.1 - my)).sum();
+                let sxx: Real = xy.iter().map(|v| (v.0 - mx).powi(2)).sum();
+                let slope = sxy / sxx;
+                ((my - slope * mx).exp(), -slope)
+            })
+        });
+        if let Some((c, p)) = law {
+            map.radius_law.push((case.clone(), c, p));
+        }
+        map.references.push(Reference {
+            case: case.clone(),
+            d_stop: d,
+            k_tau_s: s,
+            k_tau_r: r,
+            how: format!("D: {how_d}; k tau_s: {how_s}; k tau_r: {how_r}"),
+        });
+    }
+}
+
+fn pct(x: Option<Real>) -> String {
+    x.map_or("—".into(), |v| format!("{:.2} %", 100.0 * v))
+}
+
+fn write(out: &Path, map: &Map) -> Result<(), String> {
+    let mut md = format!("# Speed–accuracy map ({} tier)\n\nBase scene (elastic case; the viscoelastic case adds eta = 10, G = 50):\n\n```toml\n{}```\n\nEach knob is turned alone from the base. Errors are relative to the case's reference; wall time is one lattice thread per run (two runs at a time on this 2-core machine).\n\n", map.tier, map.base);
+    for r in &map.references {
+        let _ = writeln!(
+            md,
+            "- reference, {}: D = {:.5}, k tau_s = {}, k tau_r = {} ({})",
+            r.case,
+            r.d_stop,
+            r.k_tau_s.map_or("—".into(), |v| format!("{v:.4}")),
+            r.k_tau_r.map_or("—".into(), |v| format!("{v:.4}")),
+            r.how
+        );
+    }
+    md.push_str("- published, elastic: Ramanujan & Pozrikidis 1998 give D = 0.262 at late times (kt = 6; digitisation ±0.005); this code at the paper's resolution gives 0.280 (reports/full_ca0.05_tau2).\n");
+    for (case, c, p) in &map.radius_law {
+        let _ = writeln!(md, "- {case}: the D error falls as {c:.3} a^-{p:.2} with the radius a (the Richardson fit where it exists, else least squares over the radius knob)");
+    }
+    if !map.physics_costs.is_empty() {
+        md.push_str("\nWhat each optional physics costs (paper's capsule at a = 12.5, 5120 triangles, 125 x 125 x 100, 20 timed steps on this machine's threads):\n\n| physics | ms per coupled step | extra over the base step |\n|---|---|---|\n");
+        for (n, ms, f) in &map.physics_costs {
+            let _ = writeln!(md, "| {n} | {ms:.1} | {:+.0} % |", 100.0 * f);
+        }
+    }
+    md.push_str("\n| case | knob | setting | D | k tau_s | k tau_r | err D | err tau_s | err tau_r | cell updates | wall s | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    for p in &map.points {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {:.5} | {} | {} | {} | {} | {} | {:.3e} | {:.1} | {} |",
+            p.case,
+            p.knob,
+            p.setting,
+            p.d_stop,
+            p.k_tau_s.map_or("—".into(), |v| format!("{v:.4}")),
+            p.k_tau_r.map_or("—".into(), |v| format!("{v:.4}")),
+            pct(Some(p.err_d)),
+            pct(p.err_s),
+            pct(p.err_r),
+            p.cell_updates,
+            p.wall_seconds,
+            if p.pareto { "yes" } else { "" }
+        );
+    }
+    let mut cases: Vec<&str> = map.points.iter().map(|p| p.case.as_str()).collect();
+    cases.dedup();
+    for case in cases {
+        let mut plot = Plot::new(
+            format!("Work-precision, {case} capsule (Ca = 0.05)"),
+            "wall seconds (one thread)",
+            "relative error of D at the stop",
+        )
+        .log_log();
+        let mut knobs: Vec<&str> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case)
+            .map(|p| p.knob.as_str())
+            .collect();
+        knobs.dedup();
+        for k in knobs {
+            let mut pts: Vec<(Real, Real)> = map
+                .points
+                .iter()
+                .filter(|p| p.case == case && p.knob == k && p.err_d > 0.0)
+                .map(|p| (p.wall_seconds, p.err_d))
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if !pts.is_empty() {
+                plot = plot.with(if pts.len() > 1 {
+                    Series::line(k, pts)
+                } else {
+                    Series::points(k, pts)
+                });
+            }
+        }
+        let front: Vec<(Real, Real)> = {
+            let mut f: Vec<(Real, Real)> = map
+                .points
+                .iter()
+                .filter(|p| p.case == case && p.pareto && p.err_d > 0.0)
+                .map(|p| (p.wall_seconds, p.err_d))
+                .collect();
+            f.sort_by(|a, b| a.0.total_cmp(&b.0));
+            f
+        };
+        plot = plot.with(Series::points("Pareto front", front));
+        let file = format!("work_precision_{case}.svg");
+        plot.write_svg(&out.join(&file))?;
+        let _ = writeln!(md, "\n![]({file})");
+    }
+    std::fs::write(out.join("tradeoff.md"), md).map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("tradeoff.json"),
+        serde_json::to_string_pretty(map).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())
+}
+
+/// `capsule check`'s estimate from a map: the expected relative D error at radius `a` from the
+/// case's radius law, and, for a target error, the cheapest run of the map that reached it.
+pub fn estimate(map: &Map, viscoelastic: bool, a: Real, target: Option<Real>) -> Vec<String> {
+    let case = if viscoelastic {
+        "viscoelastic"
+    } else {
+        "elastic"
+    };
+    let mut lines = Vec::new();
+    if let Some((_, c, p)) = map.radius_law.iter().find(|l| l.0 == case) {
+        lines.push(format!("expected D error  {:.2} % at a = {a} (the {} map's law {c:.3} a^-{p:.2}, at its base mesh, tau, Re)", 100.0 * c * a.powf(-p), map.tier));
+        if let Some(e) = target {
+            let a_needed = (c / e).powf(1.0 / p);
+            lines.push(format!("radius for {:.2} %  a = {a_needed:.1} by the law (cost grows as a^5 at fixed Re and tau)", 100.0 * e));
+            let best = map
+                .points
+                .iter()
+                .filter(|q| q.case == case && q.err_d <= e)
+                .min_by(|x, y| x.wall_seconds.total_cmp(&y.wall_seconds));
+            match best {
+                Some(q) => lines.push(format!("cheapest mapped  {} ({}): D error {:.2} %, {:.1} s on one thread, {:.3e} cell updates", q.setting, q.knob, 100.0 * q.err_d, q.wall_seconds, q.cell_updates)),
+                None => lines.push(format!("no run of the map reached {:.2} %", 100.0 * e)),
+            }
+        }
+    } else {
+        lines.push(format!("no {case} radius law in the map"));
+    }
+    lines
+}
+
+/// The cost of each optional physics as a fraction of the base coupled step (elastic, V = 1),
+/// measured by timing `steps` coupled steps of the paper's capsule at radius `a` and `level`
+/// with the viscosity field (V = 5), the SLS history (η = 10, G = 50) and bending
+/// (Eb = 0.025) switched on one at a time, on this machine's threads.
+pub fn physics_costs(a: Real, level: u32, steps: u64) -> Result<Vec<(String, Real, Real)>, String> {
+    use crate::scene::Scene;
+    use crate::sim::Simulation;
+    let cases = [
+        ("base (elastic, V = 1)", ""),
+        ("+ viscosity field (V = 5)", "V = 5.0\n"),
+        ("+ SLS history (eta = 10, G = 50)", "eta = 10.0\nG = 50.0\n"),
+        ("+ bending (Eb = 0.025)", "Eb = 0.025\n"),
+    ];
+    let mut out = Vec::new();
+    for (name, phys) in cases {
+        let text = format!("[capsule]\nradius = {a}\nmesh_level = {level}\n[physics]\nCa = 0.05\n{phys}[protocol]\nshear_kt = 10.0\nrecovery_kt = 0.0\n");
+        let scene = Scene::from_toml(&text).map_err(|e| e.to_string())?;
+        let mut sim = Simulation::new(&scene).map_err(|e| e.to_string())?;
+        for _ in 0..3 {
+            sim.advance().map_err(|e| e.to_string())?;
+        }
+        let t0 = std::time::Instant::now();
+        for _ in 0..steps {
+            sim.advance().map_err(|e| e.to_string())?;
+        }
+        out.push((
+            name.to_string(),
+            1e3 * t0.elapsed().as_secs_f64() / steps as Real,
+            0.0,
+        ));
+    }
+    let base = out[0].1;
+    for o in &mut out {
+        o.2 = o.1 / base - 1.0;
+    }
+    Ok(out)
+}
