@@ -459,12 +459,13 @@ pub fn sweep(path: &Path, out: &Path, quiet: bool) -> Result<Outcome, SweepError
                     .map_err(|e| SweepError::Output(e.to_string()))?;
                 member(
                     format!(
-                        "twin_{} of {}: V*={:.4}",
+                        "twin_{}({}) of {}: V*={:.4}",
                         if t.which == ensemble::Which::Response {
                             "s"
                         } else {
                             "r"
                         },
+                        t.definition,
                         t.of,
                         t.v_star
                     ),

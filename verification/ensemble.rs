@@ -43,6 +43,10 @@ fn rows_of(file: &Path, out: &Path) -> Vec<Row> {
         .collect()
 }
 
+/// Bounds (percent) on |kτ(twin)/kτ(real) − 1| with V* from the fit in η and in η_a.
+/// Measured at a = 4: at most 3.1 % (fit in η) and 2.5 % (fit in η_a).
+const TWIN_BOUND: (f64, f64) = (5.0, 5.0);
+
 fn rounded(f: &Bilinear) -> [f64; 7] {
     [
         sig(f.a, 3),
@@ -102,27 +106,31 @@ fn ensemble_chain_quick() {
     assert_eq!(fp.fit_s_mu_a, fs.fit_s_mu_a);
 
     // The artificial-viscosity twins (eq. 4.7): an elastic capsule at V* has nearly the
-    // viscoelastic capsule's kτ. Measured at a = 4: within 3.1 % (τ_r) and 1.5 % (τ_s);
-    // bound 5 %.
+    // viscoelastic capsule's kτ. Measured at a = 4 (see TWIN_BOUND).
     let md = std::fs::read_to_string(root.join("parallel").join("ensemble.md")).unwrap();
-    let mut twins = 0;
+    let mut twins = Vec::new();
     for line in md
         .lines()
         .filter(|l| l.starts_with("| V=") && l.ends_with("% |"))
     {
-        let rel: f64 = line
-            .rsplit('|')
-            .nth(1)
-            .unwrap()
-            .trim()
+        let cols: Vec<&str> = line.split('|').map(str::trim).collect();
+        let rel: f64 = cols[cols.len() - 2]
             .trim_end_matches('%')
             .trim()
             .parse()
             .unwrap();
-        assert!(rel.abs() < 5.0, "{line}");
-        twins += 1;
+        twins.push((cols[3].to_string(), rel));
     }
-    assert_eq!(twins, 4, "{md}");
+    eprintln!("twins: {twins:?}");
+    assert_eq!(twins.len(), 8, "{md}");
+    for (def, rel) in &twins {
+        let bound = if def == "eta" {
+            TWIN_BOUND.0
+        } else {
+            TWIN_BOUND.1
+        };
+        assert!(rel.abs() < bound, "{def}: {rel} %");
+    }
 
     insta::assert_json_snapshot!(
         "ensemble_quick",
@@ -203,4 +211,25 @@ fn ensemble_bad_input_is_named() {
     );
     let md = ensemble::write(&dir.join("report"), &rows, &ens, &[], &[]).unwrap();
     assert!(md.contains("no fit") && !md.contains("NaN"), "{md}");
+}
+
+/// Full tier: the paper's three ensembles (`scenes/sweeps/table1_*.toml`, a = 4, 320 triangles,
+/// τ = 2: what a session affords on this machine), with the twins. Its report is committed under
+/// `reports/table1/`. Asserts that every run fitted and that the recovery times are bilinear in
+/// V and η_a = Vη to the paper's R² > 0.99 (measured 0.9975, see the report).
+#[test]
+#[ignore = "full tier: three 9-run ensembles and their twins, about 25 minutes on 2 cores"]
+fn table1_ensembles_full() {
+    let root = std::path::PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    for name in ["ca0.05_eb0", "ca0.05_eb0.025", "ca0.2_eb0"] {
+        let file = root.join(format!("scenes/sweeps/table1_{name}.toml"));
+        let out = root.join(format!("runs/table1_{name}"));
+        let o = sweep::sweep(&file, &out, false).unwrap();
+        assert_eq!(o.failed, 0, "{name}");
+        let ens = ensemble::ensembles(&rows_of(&file, &out));
+        let e = &ens[0];
+        assert!(e.left_out.is_empty(), "{name}: {:?}", e.left_out);
+        let ra = e.fit_r_mu_a.as_ref().unwrap();
+        assert!(ra.r2 > 0.99, "{name}: {ra:?}");
+    }
 }

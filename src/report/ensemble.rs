@@ -276,32 +276,45 @@ pub struct Twin {
     pub v: Real,
     pub eta: Real,
     pub v_star: Real,
+    /// Whether V* came from the fit in η_a = Vη (`eta_a`) or in the paper's η (`eta`).
+    pub definition: &'static str,
     /// The scene of the twin.
     #[serde(skip)]
     pub scene: Scene,
 }
 
 /// The twins the comparison needs: for each ensemble with its fits, each η > 0 run at the
-/// ensemble's smallest V, one twin per time with that time's a/b.
+/// ensemble's smallest V, one twin per time with that time's a/b, from the fit in the paper's
+/// η (V* = V + (a/b)η, eq. 4.7) and from the fit in η_a = Vη (V* = V + (a/b)Vη).
 pub fn twins(rows: &[Row], ens: &[Ensemble]) -> (Vec<Twin>, Vec<String>) {
     let mut out = Vec::new();
     let mut notes = Vec::new();
     for e in ens {
         let base = e.base_v(rows);
-        for which in Which::BOTH {
-            let Ok(f) = e.fit(which) else { continue };
+        for (definition, which, fit) in [
+            ("eta", Which::Response, &e.fit_s),
+            ("eta", Which::Recovery, &e.fit_r),
+            ("eta_a", Which::Response, &e.fit_s_mu_a),
+            ("eta_a", Which::Recovery, &e.fit_r_mu_a),
+        ] {
+            let Ok(f) = fit else { continue };
             for &i in &e.rows {
                 let r = &rows[i];
                 if r.eta() <= 0.0 || r.v() != base {
                     continue;
                 }
-                let vs = v_star(f, r.v(), r.eta());
+                let eta = if definition == "eta" {
+                    r.eta()
+                } else {
+                    r.eta() * r.v()
+                };
+                let vs = v_star(f, r.v(), eta);
                 let mut scene = r.scene.clone();
                 scene.physics.eta = 0.0;
                 scene.physics.v = vs;
                 if let Err(err) = scene.validate() {
                     notes.push(format!(
-                        "no twin of {} for kτ_{}: V* = {vs:.4} ({err})",
+                        "no twin of {} for kτ_{} ({definition}): V* = {vs:.4} ({err})",
                         r.label,
                         which.sub()
                     ));
@@ -313,6 +326,7 @@ pub fn twins(rows: &[Row], ens: &[Ensemble]) -> (Vec<Twin>, Vec<String>) {
                     v: r.v(),
                     eta: r.eta(),
                     v_star: vs,
+                    definition,
                     scene,
                 });
             }
@@ -633,11 +647,17 @@ pub fn write(
             for v in [&mut squares_v, &mut tri_v, &mut squares_eta, &mut tri_eta] {
                 v.sort_by(|a, b| a.0.total_cmp(&b.0));
             }
-            let twin_pts: Vec<(Real, Real)> = twins
-                .iter()
-                .filter(|(t, _)| t.which == which && e.rows.iter().any(|&i| rows[i].label == t.of))
-                .filter_map(|(t, r)| r.time(which).as_ref().ok().map(|x| (t.v_star, x.k_tau)))
-                .collect();
+            let twin_pts = |def: &str| -> Vec<(Real, Real)> {
+                twins
+                    .iter()
+                    .filter(|(t, _)| {
+                        t.which == which
+                            && t.definition == def
+                            && e.rows.iter().any(|&i| rows[i].label == t.of)
+                    })
+                    .filter_map(|(t, r)| r.time(which).as_ref().ok().map(|x| (t.v_star, x.k_tau)))
+                    .collect()
+            };
             let mut p6 = Plot::new(
                 format!("Fig. 6: k tau_{s}, V and V* = V + (a/b) eta, {}", e.short),
                 "V (squares) / V* (triangles)",
@@ -648,8 +668,14 @@ pub fn write(
                 format!("V = {base}, eta > 0, against V*"),
                 tri_v,
             ));
-            if !twin_pts.is_empty() {
-                p6 = p6.with(Series::points("elastic twins run at V*", twin_pts));
+            for (def, name) in [
+                ("eta", "elastic twins at V* (fit in eta)"),
+                ("eta_a", "elastic twins at V* (fit in eta_a = V eta)"),
+            ] {
+                let pts = twin_pts(def);
+                if !pts.is_empty() {
+                    p6 = p6.with(Series::points(name, pts));
+                }
             }
             let file6 = format!("ensemble{gi}_fig6_tau_{s}.svg");
             p6.write_svg(&out.join(&file6))?;
@@ -677,7 +703,7 @@ pub fn write(
     // The twins table.
     if !twins.is_empty() || !notes.is_empty() {
         md.push_str("\n## Artificial viscosity (eq. 4.7): each viscoelastic run against its elastic twin at V*\n\n");
-        md.push_str("| run | time | V* | kτ (real η) | kτ (twin) | twin − real | relative |\n|---|---|---|---|---|---|---|\n");
+        md.push_str("V* from the bilinear fit in the paper's η (V* = V + (a/b)η) or in η_a = Vη (V* = V + (a/b)Vη).\n\n| run | time | fit in | V* | kτ (real η) | kτ (twin) | twin − real | relative |\n|---|---|---|---|---|---|---|---|\n");
         for (t, tr) in twins {
             let real = rows.iter().find(|r| {
                 r.label == t.of && r.scene.physics.v == t.v && r.scene.physics.eta == t.eta
@@ -688,18 +714,20 @@ pub fn write(
             ) else {
                 let _ = writeln!(
                     md,
-                    "| {} | kτ_{} | {:.4} | — | — | no fit | |",
+                    "| {} | kτ_{} | {} | {:.4} | — | — | no fit | |",
                     t.of,
                     t.which.sub(),
+                    t.definition,
                     t.v_star
                 );
                 continue;
             };
             let _ = writeln!(
                 md,
-                "| {} | kτ_{} | {:.4} | {:.4} | {:.4} | {:+.4} | {:+.1} % |",
+                "| {} | kτ_{} | {} | {:.4} | {:.4} | {:.4} | {:+.4} | {:+.1} % |",
                 t.of,
                 t.which.sub(),
+                t.definition,
                 t.v_star,
                 real.k_tau,
                 tw.k_tau,
