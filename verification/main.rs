@@ -16,6 +16,7 @@ mod common;
 mod ensemble;
 mod extremes;
 mod faults;
+mod fits_reference;
 mod helfrich;
 mod ibm_identities;
 mod lbm_bad_input;

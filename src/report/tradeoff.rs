@@ -1,7 +1,7 @@
 //! `capsule report tradeoff`: the speed–accuracy map (issue 6). For the paper's base capsule
 //! (Ca = 0.05, V = 1, η = 0, Eb = 0) and a viscoelastic one (η = 10, G = 50), each knob a user
 //! turns is varied one at a time from a coarse base (capsule radius, mesh level, outer τ, Re,
-//! delta kernel, forcing, start/stop mode), and the error of D_xy at the stop and of kτ_s and
+//! delta kernel, forcing, start/stop mode, box size), and the error of D_xy at the stop and of kτ_s and
 //! kτ_r against the best available reference is set against the cost (cell updates and wall
 //! time, each run on one lattice thread). The reference of each quantity is the Richardson
 //! extrapolation in 1/a through the three largest radii when they are monotone, the largest
@@ -102,6 +102,20 @@ fn knobs(quick: bool) -> Vec<Setting> {
     v.push(("kernel", "", vec![("numerics.kernel", s("peskin4"))]));
     v.push(("forcing", "", vec![("numerics.forcing", s("guo"))]));
     v.push(("start/stop", "", vec![("protocol.start", s("walls"))]));
+    // The box: walls twice as far (confinement 2a/H from 0.2 to 0.1), and 1.5x in every
+    // direction: how much of the difference from the unbounded Stokes-flow references is the
+    // paper's box.
+    let arr = |x: [Real; 3]| toml::Value::Array(x.iter().map(|&v| F(v)).collect());
+    v.push((
+        "box",
+        "",
+        vec![("domain.size_radii", arr([10.0, 20.0, 8.0]))],
+    ));
+    v.push((
+        "box",
+        "",
+        vec![("domain.size_radii", arr([15.0, 15.0, 12.0]))],
+    ));
     v
 }
 
