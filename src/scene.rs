@@ -346,6 +346,19 @@ impl Scene {
         range("physics.Eb", p.eb, 0.0, 10.0, false)?;
         range("physics.G", p.g, 0.0, Real::INFINITY, true)?;
         range("physics.c0", p.c0, -10.0, 10.0, false)?;
+        // Measured (`capsule report extremes`): with bending, a capsule of 320 triangles or
+        // fewer inverts an element at Ca = 0.4 (kt ≈ 4.4 at a = 4: the bending fit has too few
+        // vertices across the tips), while 1280 triangles run; Ca = 0.2 runs on 320.
+        if p.eb > 0.0 && c.mesh_level <= 2 && p.ca > 0.2 {
+            return Err(SceneError::Field {
+                field: "capsule.mesh_level".into(),
+                value: c.mesh_level.to_string(),
+                bound: format!(
+                    "with bending (physics.Eb = {}) at physics.Ca = {} > 0.2 the mesh needs mesh_level >= 3: at level 2 the tips invert an element (measured at Ca = 0.4)",
+                    p.eb, p.ca
+                ),
+            });
+        }
         let q = &self.protocol;
         range("protocol.shear_kt", q.shear_kt, 0.0, 1000.0, true)?;
         range("protocol.recovery_kt", q.recovery_kt, 0.0, 1000.0, false)?;

@@ -30,6 +30,8 @@ pub struct Corner {
     pub tau: Real,
     pub shear_kt: Real,
     pub recovery_kt: Real,
+    /// The mesh level when the corner needs its own (else the report's).
+    pub level: Option<u32>,
     pub expect: Expect,
 }
 
@@ -60,6 +62,7 @@ pub fn corners() -> Vec<Corner> {
         tau,
         shear_kt: 1.0,
         recovery_kt: 0.5,
+        level: None,
         expect,
     };
     vec![
@@ -126,6 +129,40 @@ pub fn corners() -> Vec<Corner> {
             Completes,
         ),
         c("bending Eb = 0.1", "Eb = 0.1", 1.5, Completes),
+        // Large Ca with bending over a longer shear (kt 6): 320 triangles invert an element at
+        // kt 4.4 (measured), 1280 run.
+        Corner {
+            shear_kt: 6.0,
+            recovery_kt: 1.0,
+            level: Some(2),
+            ..c(
+                "large Ca with bending, coarsest mesh (Ca = 0.4, Eb = 0.025, kt 6)",
+                "Ca = 0.4\nEb = 0.025",
+                2.0,
+                Refused("capsule.mesh_level"),
+            )
+        },
+        Corner {
+            shear_kt: 6.0,
+            recovery_kt: 1.0,
+            level: Some(3),
+            ..c(
+                "large Ca with bending, 1280 triangles (Ca = 0.4, Eb = 0.025, kt 6)",
+                "Ca = 0.4\nEb = 0.025",
+                2.0,
+                Completes,
+            )
+        },
+        Corner {
+            shear_kt: 6.0,
+            recovery_kt: 1.0,
+            ..c(
+                "large Ca, no bending, kt 6",
+                "Ca = 0.4\nEb = 0.0",
+                2.0,
+                Completes,
+            )
+        },
         c(
             "bending with small Ca",
             "Ca = 0.005\nEb = 0.1",
@@ -168,7 +205,11 @@ pub fn corners() -> Vec<Corner> {
 pub fn scene_text(c: &Corner, a: Real, level: u32) -> String {
     format!(
         "[capsule]\nradius = {a}\nmesh_level = {level}\n[physics]\n{}\n[protocol]\nshear_kt = {}\nrecovery_kt = {}\n[numerics]\ntau = {}\n",
-        c.physics, c.shear_kt, c.recovery_kt, c.tau
+        c.physics,
+        c.shear_kt,
+        c.recovery_kt,
+        c.tau,
+        level = c.level.unwrap_or(level)
     )
 }
 

@@ -39,7 +39,10 @@ pub struct Point {
     pub err_d: Real,
     pub err_s: Option<Real>,
     pub err_r: Option<Real>,
+    /// On the Pareto front of (wall seconds, D error), and of (wall seconds, kτ_r error).
     pub pareto: bool,
+    #[serde(default)]
+    pub pareto_r: bool,
 }
 
 /// The reference values of one case.
@@ -203,6 +206,7 @@ pub fn report(out: &Path, quick: bool, quiet: bool) -> Result<Map, String> {
             err_s: None,
             err_r: None,
             pareto: false,
+            pareto_r: false,
         });
     }
     let mut map = Map {
@@ -295,6 +299,12 @@ pub fn analyse(map: &mut Map) {
             p.err_s = p.k_tau_s.zip(s).map(|(x, y)| ((x - y) / y).abs());
             p.err_r = p.k_tau_r.zip(r).map(|(x, y)| ((x - y) / y).abs());
         }
+        let pts_r: Vec<(Real, Real)> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case)
+            .filter_map(|p| p.err_r.map(|e| (p.wall_seconds, e)))
+            .collect();
         // Pareto front of (wall seconds, D error): no other run is both cheaper and closer.
         let pts: Vec<(Real, Real)> = map
             .points
@@ -303,6 +313,11 @@ pub fn analyse(map: &mut Map) {
             .map(|p| (p.wall_seconds, p.err_d))
             .collect();
         for p in map.points.iter_mut().filter(|p| p.case == case) {
+            p.pareto_r = p.err_r.is_some_and(|er| {
+                !pts_r
+                    .iter()
+                    .any(|&(w, e)| w <= p.wall_seconds && e <= er && (w < p.wall_seconds || e < er))
+            });
             p.pareto = !pts.iter().any(|&(w, e)| {
                 w <= p.wall_seconds && e <= p.err_d && (w < p.wall_seconds || e < p.err_d)
             });
@@ -364,12 +379,12 @@ fn write(out: &Path, map: &Map) -> Result<(), String> {
         let _ = writeln!(md, "- {case}: the D error falls as {c:.3} a^-{p:.2} with the radius a (the Richardson fit where it exists, else least squares over the radius knob)");
     }
     if !map.physics_costs.is_empty() {
-        md.push_str("\nWhat each optional physics costs (paper's capsule at a = 12.5, 5120 triangles, 125 x 125 x 100, 20 timed steps on this machine's threads):\n\n| physics | ms per coupled step | extra over the base step |\n|---|---|---|\n");
+        md.push_str("\nWhat each optional physics costs (paper's capsule at a = 12.5, 5120 triangles, 125 x 125 x 100, the fastest of three interleaved rounds of 20 steps on this machine's threads):\n\n| physics | ms per coupled step | extra over the base step |\n|---|---|---|\n");
         for (n, ms, f) in &map.physics_costs {
             let _ = writeln!(md, "| {n} | {ms:.1} | {:+.0} % |", 100.0 * f);
         }
     }
-    md.push_str("\n| case | knob | setting | D | k tau_s | k tau_r | err D | err tau_s | err tau_r | cell updates | wall s | Pareto |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
+    md.push_str("\n| case | knob | setting | D | k tau_s | k tau_r | err D | err tau_s | err tau_r | cell updates | wall s | Pareto (D / τ_r) |\n|---|---|---|---|---|---|---|---|---|---|---|---|\n");
     for p in &map.points {
         let _ = writeln!(
             md,
@@ -385,7 +400,12 @@ fn write(out: &Path, map: &Map) -> Result<(), String> {
             pct(p.err_r),
             p.cell_updates,
             p.wall_seconds,
-            if p.pareto { "yes" } else { "" }
+            match (p.pareto, p.pareto_r) {
+                (true, true) => "D, τ_r",
+                (true, false) => "D",
+                (false, true) => "τ_r",
+                _ => "",
+            }
         );
     }
     let mut cases: Vec<&str> = map.points.iter().map(|p| p.case.as_str()).collect();
@@ -453,7 +473,18 @@ pub fn estimate(map: &Map, viscoelastic: bool, a: Real, target: Option<Real>) ->
     };
     let mut lines = Vec::new();
     if let Some((_, c, p)) = map.radius_law.iter().find(|l| l.0 == case) {
-        lines.push(format!("expected D error  {:.2} % at a = {a} (the {} map's law {c:.3} a^-{p:.2}, at its base mesh, tau, Re)", 100.0 * c * a.powf(-p), map.tier));
+        let how = map
+            .references
+            .iter()
+            .find(|r| r.case == case)
+            .map_or(String::new(), |r| {
+                format!(
+                    "; against the map's reference D = {:.4}: {}",
+                    r.d_stop,
+                    r.how.split(';').next().unwrap_or("")
+                )
+            });
+        lines.push(format!("expected D error  {:.2} % at a = {a} (the {} map's law {c:.3} a^-{p:.2}, at its base mesh, tau, Re{how})", 100.0 * c * a.powf(-p), map.tier));
         if let Some(e) = target {
             let a_needed = (c / e).powf(1.0 / p);
             lines.push(format!("radius for {:.2} %  a = {a_needed:.1} by the law (cost grows as a^5 at fixed Re and tau)", 100.0 * e));
@@ -476,7 +507,8 @@ pub fn estimate(map: &Map, viscoelastic: bool, a: Real, target: Option<Real>) ->
 /// The cost of each optional physics as a fraction of the base coupled step (elastic, V = 1),
 /// measured by timing `steps` coupled steps of the paper's capsule at radius `a` and `level`
 /// with the viscosity field (V = 5), the SLS history (η = 10, G = 50) and bending
-/// (Eb = 0.025) switched on one at a time, on this machine's threads.
+/// (Eb = 0.025) switched on one at a time, on this machine's threads (the fastest of three
+/// interleaved rounds of `steps` steps).
 pub fn physics_costs(a: Real, level: u32, steps: u64) -> Result<Vec<(String, Real, Real)>, String> {
     use crate::scene::Scene;
     use crate::sim::Simulation;
@@ -486,7 +518,7 @@ pub fn physics_costs(a: Real, level: u32, steps: u64) -> Result<Vec<(String, Rea
         ("+ SLS history (eta = 10, G = 50)", "eta = 10.0\nG = 50.0\n"),
         ("+ bending (Eb = 0.025)", "Eb = 0.025\n"),
     ];
-    let mut out = Vec::new();
+    let mut sims = Vec::new();
     for (name, phys) in cases {
         let text = format!("[capsule]\nradius = {a}\nmesh_level = {level}\n[physics]\nCa = 0.05\n{phys}[protocol]\nshear_kt = 10.0\nrecovery_kt = 0.0\n");
         let scene = Scene::from_toml(&text).map_err(|e| e.to_string())?;
@@ -494,16 +526,23 @@ pub fn physics_costs(a: Real, level: u32, steps: u64) -> Result<Vec<(String, Rea
         for _ in 0..3 {
             sim.advance().map_err(|e| e.to_string())?;
         }
-        let t0 = std::time::Instant::now();
-        for _ in 0..steps {
-            sim.advance().map_err(|e| e.to_string())?;
-        }
-        out.push((
-            name.to_string(),
-            1e3 * t0.elapsed().as_secs_f64() / steps as Real,
-            0.0,
-        ));
+        sims.push((name, sim, Real::INFINITY));
     }
+    // Three rounds, the configurations interleaved, the fastest round of each kept: the
+    // machine's other load shows up as slow rounds, not as a bias between configurations.
+    for _ in 0..3 {
+        for (_, sim, best) in sims.iter_mut() {
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps {
+                sim.advance().map_err(|e| e.to_string())?;
+            }
+            *best = best.min(1e3 * t0.elapsed().as_secs_f64() / steps as Real);
+        }
+    }
+    let mut out: Vec<(String, Real, Real)> = sims
+        .into_iter()
+        .map(|(n, _, t)| (n.to_string(), t, 0.0))
+        .collect();
     let base = out[0].1;
     for o in &mut out {
         o.2 = o.1 / base - 1.0;
