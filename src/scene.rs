@@ -525,8 +525,19 @@ mod tests {
             .unwrap_err()
             .to_string();
         assert!(e.contains("capsule.mesh_level"), "{e}");
-        let s = Scene::from_toml("[physics]\nG = inf\neta = 10\n").unwrap();
+        // Kelvin–Voigt (G = inf) has no τ₁; at η = 10 its explicit dashpot (stiffness 2μ_s =
+        // 41.7 at a = 12.5) is refused, at η = 0.5 (2.1) it is not.
+        let s = Scene::from_toml("[physics]\nG = inf\neta = 0.5\n").unwrap();
         assert!(s.validate().is_ok());
         assert_eq!(s.lattice_units().unwrap().tau1, None);
+        let e = Scene::from_toml("[physics]\nG = inf\neta = 10\n")
+            .unwrap()
+            .lattice_units()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("physics.eta") && e.contains("explicit membrane step"),
+            "{e}"
+        );
     }
 }
