@@ -1,11 +1,12 @@
 //! The stability observer and bad scene input (issue "Bad input"; STYLE: observers return a
 //! clear error naming step, quantity and place).
 //! - **A run that blows up stops with a named error, and its results stay readable**: a
-//!   membrane far too stiff for the explicit coupling (Ca = 1e-4 at a = 4: the membrane's
-//!   stiffness time is far below one step) inverts an element within a few steps; the error
-//!   names the step and the element. A run whose volume drift exceeds its (here deliberately
-//!   tiny) bound stops with an error naming the step and the quantity. In both, `run` leaves a
-//!   `timeseries.csv` whose every row parses.
+//!   membrane far too stiff for the explicit coupling (Ca = 1e-4 at a = 4) used to invert an
+//!   element within a few steps; `check` now refuses it before any step (the explicit
+//!   membrane step's stiffness limit). An element inverted during a step (forced here) stops
+//!   the step naming the step and the element. A run whose volume drift exceeds its (here
+//!   deliberately tiny) bound stops with an error naming the step and the quantity, and `run`
+//!   leaves a `timeseries.csv` whose every row parses.
 //! - **Bad input is refused before any step**, the error naming the field: NaN or
 //!   out-of-range Ca, an unknown key, a V so small that the inner τ is within 1e-5 of ½, an Re
 //!   whose wall speed exceeds Mach 0.1; the binary `capsule check` exits non-zero with the field
@@ -68,12 +69,37 @@ fn step_of(err: &str) -> u64 {
 
 #[test]
 fn blow_up_is_named_and_results_stay_readable() {
+    // A membrane far too stiff for the explicit step (E_s = 13.9 in lattice units at Ca = 1e-4,
+    // a = 4; it inverted an element within a few steps before `check` had the stiffness
+    // limit) is now refused before any step, naming Ca and the bound; no time series is left.
     let stiff = "[capsule]\nradius = 4.0\nmesh_level = 3\n[physics]\nCa = 0.0001\n[protocol]\nshear_kt = 1.0\nrecovery_kt = 0.0\n[numerics]\ntau = 1.5\n";
-    let (err, rows) = run_to_failure(stiff, "inverted");
-    eprintln!("inverted: {err}; {} rows", rows.len());
+    let dir = out_dir("capsule_observer").join("stiff");
+    let _ = std::fs::remove_dir_all(&dir);
+    let opts = RunOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let e = run(&Scene::from_toml(stiff).unwrap(), &dir, &opts)
+        .expect_err("refused")
+        .to_string();
+    assert!(
+        e.contains("physics.Ca") && e.contains("explicit membrane step"),
+        "{e}"
+    );
+    assert!(!dir.join("timeseries.csv").exists());
+
+    // A degenerate element met during a step (here made by moving one corner of triangle 0
+    // onto another: coincident nodes get the same interpolated velocity, so the triangle stays
+    // flat through the move) stops the step with an error naming the step and the element.
+    let mut sim = Simulation::new(&Scene::from_toml(COARSE).unwrap()).unwrap();
+    sim.advance().unwrap();
+    let t = sim.capsule.membrane.reference().triangles[0];
+    sim.capsule.positions[t[0] as usize] = sim.capsule.positions[t[1] as usize];
+    let err = sim.advance().expect_err("an inverted element").to_string();
+    eprintln!("inverted: {err}");
     let step = step_of(&err);
     assert!(err.contains("element") && err.contains("inverted"), "{err}");
-    assert!(!rows.is_empty() && rows.iter().all(|r| r[0] as u64 <= step));
+    assert_eq!(step, 1);
 
     let drift = format!("{COARSE}[output]\nmax_volume_drift = 1e-9\n");
     let (err2, rows2) = run_to_failure(&drift, "volume_drift");
@@ -86,7 +112,6 @@ fn blow_up_is_named_and_results_stay_readable() {
         "blow_up",
         serde_json::json!({
             "inverted_step": step,
-            "inverted_rows": rows.len(),
             "drift_step": step2,
             "drift_rows": rows2.len(),
             "drift_value": sig((rows2.last().unwrap()[4] / rows2[0][4] - 1.0).abs(), 2),
