@@ -86,6 +86,17 @@ fn capsule<I: IntoIterator<Item = S>, S: AsRef<OsStr>>(args: I) -> Outcome {
     }
 }
 
+/// `capsule run SCENE --out DIR --quiet`.
+fn run_quiet(scene: &Path, out: &Path) -> Outcome {
+    capsule([
+        OsStr::new("run"),
+        scene.as_os_str(),
+        OsStr::new("--out"),
+        out.as_os_str(),
+        OsStr::new("--quiet"),
+    ])
+}
+
 /// A normal failure: exit code 1 (our errors) or 2 (clap), never a signal or a panic, and a
 /// message holding every one of `words`.
 fn assert_refused(o: &Outcome, words: &[&str]) {
@@ -140,13 +151,7 @@ fn reference() -> &'static (String, Vec<u8>) {
     REF.get_or_init(|| {
         let d = case_dir("reference");
         let sc = scene_file(&case_dir("reference-in"), SCENE);
-        let o = capsule([
-            OsStr::new("run"),
-            sc.as_os_str(),
-            OsStr::new("--out"),
-            d.as_os_str(),
-            OsStr::new("--quiet"),
-        ]);
+        let o = run_quiet(&sc, &d);
         assert_eq!(o.code, Some(0), "{}", o.stderr);
         let fp = summary(&d)["final_state_xxh64"]
             .as_str()
@@ -437,22 +442,11 @@ fn finished_and_in_progress_folders_are_refused() {
     let (fp, _) = reference();
     let fin = case_dir("finished");
     let sc = scene_file(&case_dir("finished-in"), SCENE);
-    let o = capsule([
-        OsStr::new("run"),
-        sc.as_os_str(),
-        OsStr::new("--out"),
-        fin.as_os_str(),
-        OsStr::new("--quiet"),
-    ]);
+    let o = run_quiet(&sc, &fin);
     assert_eq!(o.code, Some(0), "{}", o.stderr);
     assert_eq!(summary(&fin)["final_state_xxh64"].as_str().unwrap(), fp);
     let before = files(&fin);
-    let o = capsule([
-        OsStr::new("run"),
-        sc.as_os_str(),
-        OsStr::new("--out"),
-        fin.as_os_str(),
-    ]);
+    let o = run_quiet(&sc, &fin);
     assert_refused(&o, &["finished run", "summary.json"]);
     let o = capsule([OsStr::new("resume"), fin.as_os_str()]);
     assert_refused(&o, &["finished run"]);
@@ -461,12 +455,7 @@ fn finished_and_in_progress_folders_are_refused() {
     // A run in progress: `run` refuses and points to `resume`.
     let d = interrupted("in-progress", SCENE, checkpoint_every() + 3);
     let before = files(&d);
-    let o = capsule([
-        OsStr::new("run"),
-        sc.as_os_str(),
-        OsStr::new("--out"),
-        d.as_os_str(),
-    ]);
+    let o = run_quiet(&sc, &d);
     assert_refused(&o, &["run in progress", "capsule resume"]);
     assert_unchanged(&before, &d);
 }
@@ -479,19 +468,9 @@ fn output_path_under_a_regular_file_is_refused() {
     let file = d.join("plain");
     std::fs::write(&file, b"not a folder").unwrap();
     let before = files(&d);
-    let o = capsule([
-        OsStr::new("run"),
-        sc.as_os_str(),
-        OsStr::new("--out"),
-        file.join("run").as_os_str(),
-    ]);
+    let o = run_quiet(&sc, &file.join("run"));
     assert_refused(&o, &["plain", "cannot be created"]);
-    let o = capsule([
-        OsStr::new("run"),
-        sc.as_os_str(),
-        OsStr::new("--out"),
-        file.as_os_str(),
-    ]);
+    let o = run_quiet(&sc, &file);
     assert_refused(&o, &["plain", "not a folder"]);
     let o = capsule([OsStr::new("resume"), file.join("run").as_os_str()]);
     assert_refused(&o, &["plain"]);
