@@ -10,7 +10,7 @@
 
 use crate::common::{out_dir, sig};
 use capsule_lbm::analysis::fits::Bilinear;
-use capsule_lbm::report::ensemble::{self, Row, Which};
+use capsule_lbm::report::ensemble::{self, Row};
 use capsule_lbm::sweep::{self, Sweep};
 use std::path::Path;
 
@@ -144,7 +144,6 @@ fn ensemble_chain_quick() {
             "k_tau_r_runs": rp.iter().map(|x| sig(x.r.as_ref().unwrap().k_tau, 3)).collect::<Vec<_>>(),
         })
     );
-    let _ = Which::BOTH;
 }
 
 #[test]

@@ -34,13 +34,6 @@ fn tradeoff_map_quick() {
             pts[0].err_d > pts[1].err_d && pts[1].err_d >= pts[2].err_d,
             "{case}: {pts:?}"
         );
-        // The cheapest run is on the Pareto front (no run is cheaper).
-        assert!(
-            pts.iter()
-                .min_by(|a, b| a.wall_seconds.total_cmp(&b.wall_seconds))
-                .unwrap()
-                .pareto
-        );
     }
     assert_eq!(map.references.len(), 2);
     assert_eq!(map.radius_law.len(), 2);

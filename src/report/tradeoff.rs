@@ -241,7 +241,10 @@ pub fn analyse(map: &mut Map) {
             .collect();
         radius.sort_by(|a, b| a.radius.total_cmp(&b.radius));
         let n = radius.len();
-        let extrapolate = |get: &dyn Fn(&Point) -> Option<Real>| -> (Option<Real>, &'static str) {
+        // The reference of one quantity, how it was obtained, and for a Richardson fit
+        // D(1/a) = D∞ + C' a^−p the relative error law (|C'|/D∞, p).
+        type Extrapolated = (Option<Real>, &'static str, Option<(Real, Real)>);
+        let extrapolate = |get: &dyn Fn(&Point) -> Option<Real>| -> Extrapolated {
             if n >= 3 {
                 let h = [
                     1.0 / radius[n - 3].radius,
@@ -252,46 +255,29 @@ pub fn analyse(map: &mut Map) {
                     (get(radius[n - 3]), get(radius[n - 2]), get(radius[n - 1]))
                 {
                     if let Some(r) = richardson(h, [a, b, c]) {
+                        let coef = (c - r.d_extrapolated) / h[2].powf(r.order);
                         return (
                             Some(r.d_extrapolated),
                             "Richardson in 1/a through the three largest radii",
+                            Some(((coef / r.d_extrapolated).abs(), r.order)),
                         );
                     }
                     return (
                         Some(c),
                         "the largest radius (the three largest are not monotone)",
+                        None,
                     );
                 }
             }
             (
                 n.checked_sub(1).and_then(|i| get(radius[i])),
                 "the largest radius",
+                None,
             )
         };
-        let (d, how_d) = extrapolate(&|p| Some(p.d_stop));
-        let (s, how_s) = extrapolate(&|p| p.k_tau_s);
-        let (r, how_r) = extrapolate(&|p| p.k_tau_r);
-        let law = if n >= 3 {
-            let h = [
-                1.0 / radius[n - 3].radius,
-                1.0 / radius[n - 2].radius,
-                1.0 / radius[n - 1].radius,
-            ];
-            richardson(
-                h,
-                [
-                    radius[n - 3].d_stop,
-                    radius[n - 2].d_stop,
-                    radius[n - 1].d_stop,
-                ],
-            )
-            .map(|r| {
-                let c = (radius[n - 1].d_stop - r.d_extrapolated) / h[2].powf(r.order);
-                ((c / r.d_extrapolated).abs(), r.order)
-            })
-        } else {
-            None
-        };
+        let (d, how_d, law) = extrapolate(&|p| Some(p.d_stop));
+        let (s, how_s, _) = extrapolate(&|p| p.k_tau_s);
+        let (r, how_r, _) = extrapolate(&|p| p.k_tau_r);
         drop(radius);
         let Some(d) = d else { continue };
         for p in map.points.iter_mut().filter(|p| p.case == case) {
@@ -548,4 +534,66 @@ pub fn physics_costs(a: Real, level: u32, steps: u64) -> Result<Vec<(String, Rea
         o.2 = o.1 / base - 1.0;
     }
     Ok(out)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn point(radius: Real, d: Real, k_tau_r: Real, wall: Real) -> Point {
+        Point {
+            case: "elastic".into(),
+            knob: "radius".into(),
+            setting: format!("radius = {radius}"),
+            radius,
+            mesh_level: 3,
+            tau: 2.0,
+            re: 0.05,
+            d_stop: d,
+            k_tau_s: None,
+            k_tau_r: Some(k_tau_r),
+            cell_updates: wall,
+            wall_seconds: wall,
+            err_d: Real::NAN,
+            err_s: None,
+            err_r: None,
+            pareto: false,
+            pareto_r: false,
+        }
+    }
+
+    #[test]
+    fn references_errors_and_pareto_fronts() {
+        // D(a) = 0.3 + 0.2/a (Richardson recovers 0.3 and order 1); kτ_r likewise 1 + 1/a.
+        // One slow, inaccurate extra run (a = 4.5 at the cost of a = 8) is dominated.
+        let d = |a: Real| 0.3 + 0.2 / a;
+        let r = |a: Real| 1.0 + 1.0 / a;
+        let mut pts: Vec<Point> = [4.0, 5.0, 6.0, 8.0]
+            .iter()
+            .map(|&a| point(a, d(a), r(a), a.powi(5)))
+            .collect();
+        let mut slow = point(4.5, d(4.5), r(4.5), 8f64.powi(5) * 1.1);
+        slow.knob = "tau".into();
+        pts.push(slow);
+        let mut map = Map {
+            tier: "test".into(),
+            base: String::new(),
+            points: pts,
+            references: Vec::new(),
+            radius_law: Vec::new(),
+            physics_costs: Vec::new(),
+        };
+        analyse(&mut map);
+        let rf = &map.references[0];
+        assert!((rf.d_stop - 0.3).abs() < 1e-9 && (rf.k_tau_r.unwrap() - 1.0).abs() < 1e-9);
+        let (_, c, p) = map.radius_law[0];
+        assert!(
+            (p - 1.0).abs() < 1e-6 && (c - 0.2 / 0.3).abs() < 1e-6,
+            "{c} {p}"
+        );
+        let e4 = map.points[0].err_d;
+        assert!((e4 - 0.05 / 0.3).abs() < 1e-9);
+        assert!(map.points[..4].iter().all(|p| p.pareto && p.pareto_r));
+        assert!(!map.points[4].pareto && !map.points[4].pareto_r);
+    }
 }
