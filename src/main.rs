@@ -325,15 +325,9 @@ fn check(path: &std::path::Path, time_steps: u64) -> Result<(), String> {
         }
     );
     if time_steps > 0 {
-        // Warm-up: the first steps fault in the second population array and the force field.
-        for _ in 0..3.min(steps) {
-            sim.advance().map_err(|e| e.to_string())?;
-        }
-        let t0 = Instant::now();
-        for _ in 0..time_steps.min(steps) {
-            sim.advance().map_err(|e| e.to_string())?;
-        }
-        let per = t0.elapsed().as_secs_f64() / time_steps.min(steps).max(1) as f64;
+        let per = sim
+            .seconds_per_step(1, time_steps.min(steps))
+            .map_err(|e| e.to_string())?;
         println!(
             "measured           {:.2} ms per coupled step ({:.1} MLUPS, {} threads): run ~ {:.1} min",
             per * 1e3,

@@ -174,6 +174,7 @@ pub struct RunOptions {
 pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
     scene.validate().map_err(SimError::from)?;
     io::ensure_output_dir(out, "summary.json").map_err(out_err)?;
+    let _lock = io::lock_output_dir(out).map_err(out_err)?;
     if out.join("checkpoint.bin").exists() || out.join("timeseries.csv").exists() {
         return Err(RunError::Output(format!(
             "{} already holds a run in progress; continue it with `capsule resume {}`",
@@ -199,6 +200,15 @@ pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
     }
     let text = std::fs::read_to_string(out.join("scene.toml"))
         .map_err(|e| RunError::Output(format!("{}: {e}", out.join("scene.toml").display())))?;
+    // Held to the end of the run (dropped when this function returns).
+    let _lock = io::lock_output_dir(out).map_err(out_err)?;
+    if out.join("summary.json").exists() {
+        // Finished by the process that held the lock a moment ago.
+        return Err(RunError::Output(format!(
+            "{} holds a finished run; nothing to resume",
+            out.display()
+        )));
+    }
     let scene = Scene::from_toml(&text).map_err(SimError::from)?;
     let mut sim = Simulation::new(&scene)?;
     // A process killed while writing a file leaves its temp file (`.name.tmp-<pid>-<n>`, the

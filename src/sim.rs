@@ -185,6 +185,25 @@ impl Simulation {
         Ok(())
     }
 
+    /// Wall seconds per coupled step: the fastest of `rounds` rounds of `steps` steps each,
+    /// after three warm-up steps that fault in the second population array and the force
+    /// field. The fastest round is the machine's own speed; other load shows up as slow
+    /// rounds. The simulation advances by 3 + rounds × steps steps.
+    pub fn seconds_per_step(&mut self, rounds: u32, steps: u64) -> Result<f64, SimError> {
+        for _ in 0..3 {
+            self.advance()?;
+        }
+        let mut best = f64::INFINITY;
+        for _ in 0..rounds.max(1) {
+            let t0 = std::time::Instant::now();
+            for _ in 0..steps.max(1) {
+                self.advance()?;
+            }
+            best = best.min(t0.elapsed().as_secs_f64() / steps.max(1) as f64);
+        }
+        Ok(best)
+    }
+
     /// The flow stops: the walls come to rest and, for the impulsive protocol, the fluid is
     /// set to rest too.
     fn stop_shear(&mut self) -> Result<(), SimError> {

@@ -425,6 +425,10 @@ pub fn sweep(path: &Path, out: &Path, quiet: bool) -> Result<Outcome, SweepError
     let sw = Sweep::read(path)?;
     let members = sw.members()?;
     let (jobs, threads) = plan(sw.jobs, sw.threads_per_run, members.len());
+    // One sweep per folder at a time: a second one is refused here, not run by run.
+    std::fs::create_dir_all(out)
+        .map_err(|e| SweepError::Output(format!("{}: {e}", out.display())))?;
+    let _lock = crate::io::lock_output_dir(out).map_err(|e| SweepError::Output(e.to_string()))?;
     if !quiet {
         eprintln!(
             "sweep {}: {} runs, {jobs} at a time with {threads} lattice thread(s) each, in {}",

@@ -210,6 +210,22 @@ fn ensemble_bad_input_is_named() {
     );
     let md = ensemble::write(&dir.join("report"), &rows, &ens, &[], &[]).unwrap();
     assert!(md.contains("no fit") && !md.contains("NaN"), "{md}");
+    // A sweep folder another process holds (here this test, with the folder lock the sweep
+    // takes) is refused before any run starts.
+    std::fs::write(
+        dir.join("two.toml"),
+        "base = \"base.toml\"\n[vary]\n\"physics.V\" = [1.0, 2.0]\n",
+    )
+    .unwrap();
+    let busy = dir.join("busy");
+    std::fs::create_dir_all(&busy).unwrap();
+    let _held = capsule_lbm::io::lock_output_dir(&busy).unwrap();
+    let e = capsule_lbm::sweep::sweep(&dir.join("two.toml"), &busy, true)
+        .err()
+        .expect("refused")
+        .to_string();
+    assert!(e.contains("in use by another capsule process"), "{e}");
+    assert!(!busy.join("runs").exists(), "no run started");
 }
 
 /// Full tier: the paper's three ensembles (`scenes/sweeps/table1_*.toml`, a = 4, 320 triangles,

@@ -17,7 +17,8 @@
 //!   checkpoint is resumed from step 0.
 //! - **Refusals**: a truncated, a corrupted (one byte flipped in the middle), a foreign (another
 //!   scene's) or a garbage checkpoint, `run` or `resume` into a finished run, `run` into a run
-//!   in progress, an output path under a regular file, a read-only folder and a full disk each
+//!   in progress, `run` or `resume` into a folder another process holds (its `.capsule.lock`),
+//!   an output path under a regular file, a read-only folder and a full disk each
 //!   end with exit code 1 or 2, a message that names the file and the problem, no "panicked",
 //!   and every file that was there before byte-identical afterwards (no file added either,
 //!   except where stated).
@@ -461,6 +462,29 @@ fn finished_and_in_progress_folders_are_refused() {
 }
 
 #[test]
+fn a_folder_in_use_by_another_process_is_refused() {
+    // Another process holds the folder's lock (here this test, through the same `flock` the
+    // binary takes; a second `capsule resume` or a sweep started twice would hold it the same
+    // way): `resume` and `run` are refused, nothing changes; once the lock is released the
+    // run resumes to the reference. (A SIGKILLed holder releases it too: the SIGKILL cases
+    // above resume after every kill.)
+    let d = interrupted("in-use", SCENE, checkpoint_every() + 3);
+    let lock = std::fs::OpenOptions::new()
+        .write(true)
+        .open(d.join(capsule_lbm::io::LOCK_FILE))
+        .expect("the run left its lock file");
+    lock.try_lock().expect("nobody else holds it");
+    let before = files(&d);
+    let o = capsule([OsStr::new("resume"), d.as_os_str(), OsStr::new("--quiet")]);
+    assert_refused(&o, &["in use by another capsule process", "in-use"]);
+    let sc = scene_file(&case_dir("in-use-in"), SCENE);
+    assert_refused(&run_quiet(&sc, &d), &["in use by another capsule process"]);
+    assert_unchanged(&before, &d);
+    drop(lock);
+    assert_resumes_to_reference(&d);
+}
+
+#[test]
 fn output_path_under_a_regular_file_is_refused() {
     // Unwritable for root too: a folder cannot be created inside a regular file.
     let d = case_dir("under-a-file");
@@ -544,10 +568,11 @@ fn read_only_folder_is_refused() {
         "{}",
         String::from_utf8_lossy(&out.stderr)
     );
-    // resume reads the checkpoint, then must rewrite the time series: refused there.
+    // resume first takes the folder's lock (which needs the lock file open for writing):
+    // refused there, before anything is read or written.
     assert_refused(
         &saved(&io.join("a")),
-        &["timeseries.csv", "Read-only file system"],
+        &[".capsule.lock", "Read-only file system"],
     );
     assert_unchanged(&before, &d);
     assert_refused(&saved(&io.join("b")), &["not writable", "read-only-empty"]);

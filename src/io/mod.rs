@@ -20,7 +20,7 @@ mod outdir;
 pub mod timeseries;
 pub mod vtk;
 
-pub use outdir::{ensure_output_dir, OutputDirError};
+pub use outdir::{ensure_output_dir, lock_output_dir, FolderLock, OutputDirError, LOCK_FILE};
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};

@@ -20,7 +20,68 @@ pub enum OutputDirError {
     },
     #[error("output folder {} holds a finished run ({marker} exists); nothing was overwritten. Choose another folder or remove it", path.display())]
     Finished { path: PathBuf, marker: String },
+    #[error("output folder {} is in use by another capsule process (it holds {}); nothing was changed. Wait for it to end or stop it first", path.display(), LOCK_FILE)]
+    Busy { path: PathBuf },
+    #[error("output folder {} cannot be locked ({}): {source}", path.display(), LOCK_FILE)]
+    Lock {
+        path: PathBuf,
+        #[source]
+        source: std::io::Error,
+    },
 }
+
+/// The lock file of a run folder: empty, created once, never removed (its presence means
+/// nothing; the lock on it does).
+pub const LOCK_FILE: &str = ".capsule.lock";
+
+/// An exclusive advisory lock (`flock`) on a run folder, held while this value lives. The
+/// kernel releases it when the process ends in any way, SIGKILL included, so an interrupted
+/// run never leaves a stale lock behind; a second process writing into the same folder (two
+/// `resume`s, or a sweep started twice) is refused instead of interleaving rows and
+/// checkpoints, or deleting the other's temp files as stale.
+#[derive(Debug)]
+pub struct FolderLock {
+    _file: std::fs::File,
+}
+
+/// Takes the folder's lock without waiting; [`OutputDirError::Busy`] if another process holds
+/// it. The folder must exist.
+pub fn lock_output_dir(path: &Path) -> Result<FolderLock, OutputDirError> {
+    let lock_err = |source| OutputDirError::Lock {
+        path: path.to_owned(),
+        source,
+    };
+    let file = std::fs::OpenOptions::new()
+        .create(true)
+        .truncate(false)
+        .write(true)
+        .open(path.join(LOCK_FILE))
+        .map_err(lock_err)?;
+    // A process that forks while it holds the lock (any process that spawns a child, e.g.
+    // a test harness running a run in-process) shares it with the child until the child's
+    // exec closes the descriptor (it is close-on-exec): a few microseconds, milliseconds on
+    // a loaded machine. So a busy lock is retried for up to `LOCK_WAIT`; a real run holds it
+    // for its whole duration and is still refused.
+    let t0 = std::time::Instant::now();
+    loop {
+        match file.try_lock() {
+            Ok(()) => return Ok(FolderLock { _file: file }),
+            Err(std::fs::TryLockError::WouldBlock) if t0.elapsed() < LOCK_WAIT => {
+                std::thread::sleep(std::time::Duration::from_millis(50))
+            }
+            Err(std::fs::TryLockError::WouldBlock) => {
+                return Err(OutputDirError::Busy {
+                    path: path.to_owned(),
+                })
+            }
+            Err(std::fs::TryLockError::Error(e)) => return Err(lock_err(e)),
+        }
+    }
+}
+
+/// How long a busy folder lock is retried before the folder is refused (see
+/// [`lock_output_dir`]).
+pub const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Creates `path` (and its parents) and checks that files can be written in it. Refuses a
 /// folder that already contains `refuse_if_finished` (e.g. `summary.json` of a finished run),
@@ -64,6 +125,22 @@ mod tests {
         std::fs::write(out.join("series.csv"), "step\n").unwrap();
         ensure_output_dir(&out, "summary.json").unwrap();
         assert_eq!(std::fs::read_dir(&out).unwrap().count(), 1, "probe removed");
+    }
+
+    #[test]
+    fn a_second_lock_on_a_folder_is_refused_until_the_first_is_dropped() {
+        let dir = scratch("outdir-lock");
+        let first = lock_output_dir(&dir).unwrap();
+        let err = lock_output_dir(&dir).unwrap_err();
+        assert!(matches!(err, OutputDirError::Busy { .. }), "{err}");
+        assert!(err.to_string().contains("another capsule process"), "{err}");
+        drop(first);
+        lock_output_dir(&dir).unwrap();
+        assert_eq!(
+            std::fs::read(dir.join(LOCK_FILE)).unwrap(),
+            b"",
+            "lock file stays empty"
+        );
     }
 
     #[test]

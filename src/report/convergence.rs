@@ -9,9 +9,11 @@
 //! τ = 2, kt = 5);
 //! the quick tier is a coarse copy that runs in about a minute.
 
+use crate::report::ensemble::history;
 use crate::report::plot::{Plot, Series};
 use crate::run::{self, RunOptions};
 use crate::scene::Scene;
+use crate::sim::Simulation;
 use crate::Real;
 use serde::Serialize;
 use std::path::Path;
@@ -32,8 +34,17 @@ pub struct Point {
     pub h: Real,
     pub d_stop: Real,
     pub theta_stop: Real,
+    pub steps: Real,
     pub cell_updates: Real,
+    /// Wall seconds the run took, as recorded in its summary (across resumes; includes the
+    /// slowdown from whatever else the machine ran meanwhile).
     pub wall_seconds: Real,
+    /// Milliseconds per coupled step on this machine with this build, the fastest of three
+    /// rounds of ten steps timed when the report is written.
+    pub step_ms: Real,
+    /// `steps × step_ms`: the cost of the run on an otherwise idle machine; the error-vs-cost
+    /// plot uses it.
+    pub idle_seconds: Real,
 }
 
 /// The Richardson fit D(h) = D∞ + C h^p through the three finest points.
@@ -126,9 +137,22 @@ fn point(
         h,
         d_stop: f("/at_stop/D_xy")?,
         theta_stop: f("/at_stop/theta")?,
+        steps: f("/cost/steps")?,
         cell_updates: f("/cost/cell_updates")?,
         wall_seconds: f("/cost/wall_seconds")?,
+        step_ms: Real::NAN,
+        idle_seconds: Real::NAN,
     })
+}
+
+/// Times the point's scene (see [`Point::step_ms`]): one at a time, after all runs are done,
+/// so that the runs' own wall times (often shared with other work) do not set the cost axis.
+fn time_point(p: &mut Point, tau: Real, kt: Real) -> Result<(), String> {
+    let sc = scene(p.radius, p.mesh_level, tau, kt);
+    let mut sim = Simulation::new(&sc).map_err(|e| e.to_string())?;
+    p.step_ms = 1e3 * sim.seconds_per_step(3, 10).map_err(|e| e.to_string())?;
+    p.idle_seconds = 1e-3 * p.step_ms * p.steps;
+    Ok(())
 }
 
 fn study(name: &str, points: Vec<Point>) -> Study {
@@ -189,6 +213,9 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
     for &a in &radii {
         lattice.push(point(out, a, fixed_level, 1.0 / a, tau, kt, quiet)?);
     }
+    for p in mesh.iter_mut().chain(lattice.iter_mut()) {
+        time_point(p, tau, kt)?;
+    }
     let studies = vec![
         study("mesh (fixed lattice)", mesh),
         study("lattice (fixed mesh)", lattice),
@@ -196,16 +223,32 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
     let mut md =
         String::from("# Convergence (paper Fig. 3): Ca = 0.05, eta = 10, G = 50, V = 1\n\n");
     md.push_str(&format!(
-        "Tier: {tier:?}; D at the end of the shear phase (kt = {kt}).\n\n"
+        "Tier: {tier:?}; D at the end of the shear phase (kt = {kt}), tau = {tau}, {} threads. \
+         'ms/step (timed)' is the fastest of three rounds of ten coupled steps, timed one \
+         scene at a time when this report was written; 'idle s' = steps x that; 'recorded \
+         wall s' is what the run took, shared with whatever else the machine ran.\n\n",
+        rayon::current_num_threads()
     ));
-    let mut cost_plot =
-        Plot::new("Error against cost", "wall seconds", "|D - D_Richardson|").log_log();
+    let mut cost_plot = Plot::new(
+        "Error against cost",
+        "idle wall seconds (steps x timed ms/step)",
+        "|D - D_Richardson|",
+    )
+    .log_log();
     for s in &studies {
-        md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | cell updates | wall s |\n|---|---|---|---|---|---|\n", s.name));
+        md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | steps | cell updates | ms/step (timed) | idle s | recorded wall s |\n|---|---|---|---|---|---|---|---|---|\n", s.name));
         for p in &s.points {
             md.push_str(&format!(
-                "| {} | {} | {:.5} | {:.4} | {:.3e} | {:.1} |\n",
-                p.radius, p.mesh_level, p.d_stop, p.theta_stop, p.cell_updates, p.wall_seconds
+                "| {} | {} | {:.5} | {:.4} | {} | {:.3e} | {:.2} | {:.1} | {:.1} |\n",
+                p.radius,
+                p.mesh_level,
+                p.d_stop,
+                p.theta_stop,
+                p.steps,
+                p.cell_updates,
+                p.step_ms,
+                p.idle_seconds,
+                p.wall_seconds
             ));
         }
         match &s.richardson {
@@ -226,12 +269,22 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
                 s.points.iter().map(|p| (p.h, p.d_stop)).collect(),
             ))
             .write_svg(&out.join(format!("convergence_{slug}.svg")))?;
+        // Paper Fig. 3: D_xy(kt) of every run of the study.
+        let mut curves = Plot::new(format!("D_xy(kt), {} (paper Fig. 3)", s.name), "kt", "D_xy");
+        for p in &s.points {
+            let h = history(&out.join(format!("a{}_level{}", p.radius, p.mesh_level)));
+            curves = curves.with(Series::line(
+                format!("a = {}, level {}", p.radius, p.mesh_level),
+                h.iter().map(|&(t, _, d, _)| (t, d)).collect(),
+            ));
+        }
+        curves.write_svg(&out.join(format!("d_xy_{slug}.svg")))?;
         if let Some(r) = &s.richardson {
             cost_plot = cost_plot.with(Series::points(
                 s.name.clone(),
                 s.points
                     .iter()
-                    .map(|p| (p.wall_seconds, (p.d_stop - r.d_extrapolated).abs()))
+                    .map(|p| (p.idle_seconds, (p.d_stop - r.d_extrapolated).abs()))
                     .collect(),
             ));
         }

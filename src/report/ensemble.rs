@@ -363,8 +363,8 @@ pub fn table1(which: Which, ca: Real, eb: Real) -> Option<Published> {
         })
 }
 
-/// Reads `kt`, `phase`, `D_xy`, `theta` of a run's time series.
-fn history(dir: &Path) -> Vec<(Real, bool, Real, Real)> {
+/// Reads `kt`, `phase`, `D_xy`, `theta` of a run's time series (empty if unreadable).
+pub(crate) fn history(dir: &Path) -> Vec<(Real, bool, Real, Real)> {
     let Ok(mut rd) = csv::Reader::from_path(dir.join("timeseries.csv")) else {
         return Vec::new();
     };
