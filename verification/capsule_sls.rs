@@ -1,36 +1,42 @@
 //! Standard linear solid → Kelvin–Voigt (paper Fig. 4d, Yazdani & Bagchi's case): a
 //! viscoelastic neo-Hookean capsule, Ca = 0.1, V = 1, Eb = 0, η = 10, with the SLS Maxwell
-//! modulus E_m = G E_s for G = 5, 20, 50, 200. As G grows with μ_s fixed, τ₁ = μ_s/E_m → 0 and
-//! the SLS tends to Kelvin–Voigt with an error like E_s/E_m, so D_G(kt) at a fixed kt must
-//! converge monotonically in G at an order near 1 in 1/G. No published Yazdani & Bagchi
-//! numbers were found (see `reference-data/README.md`); this G-convergence is the stand-in, as
-//! in the paper ("the convergence as G becomes large is clear").
+//! modulus E_m = G E_s for G = 5 … 2000. As G grows with μ_s fixed, τ₁ = μ_s/E_m → 0 and the
+//! Maxwell branch's stress μ_s ε̇ − τ₁ σ̇ tends to the Kelvin–Voigt dashpot's with an error
+//! O(τ₁) = O(1/G), so D_G(kt) at a fixed kt must converge at order 1 in 1/G once τ₁ is small
+//! against the capsule's response time. No published Yazdani & Bagchi numbers were found (see
+//! `reference-data/README.md`); this G-convergence is the stand-in, as in the paper ("the
+//! convergence as G becomes large is clear").
 //!
 //! The Kelvin–Voigt law itself (`G = inf`) cannot be the reference here: its membrane
-//! viscosity μ_s = η a μ_c (20 in lattice units at a = 6) enters the explicit coupling as a
-//! dashpot, and the run inverts an element within ten steps, at a = 6 (step 9) and at the
-//! paper's a = 12.5 (step 10) alike; an SLS with G = 1000 inverts at step 85 (a = 6). Both are
-//! above the explicit membrane step's measured limit and `check` now refuses them
-//! (`kelvin_voigt_at_eta_10_is_refused_by_check`; the limit: `capsule report extremes`). The limit
-//! D_∞ is therefore estimated from the four SLS runs by a least-squares fit of
-//! D_G = D_∞ + C G^{−p}; the differences |D_G − D_∞| and their observed order in 1/G are
-//! reported, and the successive differences D_G − D_G' must shrink. Measured: they do, but at
-//! an observed order of 0.31 in 1/G, not the expected 1 (see `ORDER_LO`): the D_G spread is
-//! small (1.4e-3 from G = 5 to the limit, 0.5 % of D) and the slow approach is not explained.
+//! viscosity μ_s = η a μ_c enters the explicit coupling as a dashpot, above the explicit
+//! membrane step's measured limit, and `check` refuses it
+//! (`kelvin_voigt_at_eta_10_is_refused_by_check`; the limit: `capsule report extremes`). The
+//! limit D_∞ is the Richardson extrapolation in h = 1/G through the three largest G, and
+//! the differences |D_G − D_∞| are reported with their observed order.
 //!
-//! Quick tier: a = 6, 1280 triangles, τ = 1.5, kt = 2 (4320 steps; τ₁ from 432 steps at G = 5
-//! to 10.8 at G = 200). The differences are between runs at one resolution, so the kernel bias
-//! of the elastic case cancels; the order band is the measured value with a margin. Run time
-//! measured here: 75 s (four runs of 4320 steps, 4.2 ms per step). Full tier (`#[ignore]`):
-//! a = 12.5, 5120 triangles, τ = 1, kt = 10, order within the theory's 0.8..1.2.
+//! History: with G = 5, 20, 50, 200 only (the paper's range) a free-order fit gave an order of
+//! 0.31, reported as unexplained. Measured since (a = 6, 1280 triangles, kt = 2, τ = 1): D_G
+//! = 0.304008, 0.304470, 0.304775, 0.304958, 0.304996, 0.305009, 0.305016 for G = 5, 20, 50,
+//! 200, 500, 1000, 2000; the successive differences from G = 200 on stand as 2.98 : 1 : 0.51
+//! against the 3 : 1 : 0.5 of a 1/G law, order 1.00 through G = 500–2000. G ≤ 50 is
+//! pre-asymptotic (τ₁ = 0.2–0.02 kt against a response time kτ_s ≈ 0.5), which had pulled the
+//! free fit to a low order and a D_∞ 4e-4 too high. Not the time step: τ = 1.5 (τ₁ half as
+//! many steps) moves D_G by 1.4e-5–4.2e-5 at G = 5–200, the same at every G. G = 5000 (τ₁ =
+//! 0.43 steps) is refused by the step limit.
+//!
+//! Quick tier: a = 6, 1280 triangles, τ = 1, kt = 2 (8640 steps per run, τ₁ from 864 steps at
+//! G = 5 to 2.2 at G = 2000), about 36 s per run on one thread. The differences are between
+//! runs at one resolution, so the kernel bias of the elastic case cancels. Full tier
+//! (`#[ignore]`): a = 12.5, 5120 triangles, τ = 1, kt = 10, the same G.
 
 use crate::capsule_common::{d_curve, run_scene};
 use crate::common::{observed_order, out_dir, sig};
+use capsule_lbm::report::convergence::richardson;
 use capsule_lbm::report::plot::{Plot, Series};
 use capsule_lbm::scene::Scene;
 use capsule_lbm::sim::Simulation;
 
-const GS: [f64; 4] = [5.0, 20.0, 50.0, 200.0];
+const GS: [f64; 6] = [5.0, 50.0, 200.0, 500.0, 1000.0, 2000.0];
 const KT: f64 = 2.0;
 
 fn scene(g: f64, radius: f64, level: u32, tau: f64, kt: f64) -> String {
@@ -44,38 +50,13 @@ fn scene(g: f64, radius: f64, level: u32, tau: f64, kt: f64) -> String {
     )
 }
 
-/// Least-squares D_G = D_∞ + C G^{−p} over p in [0.2, 3] (linear in D_∞, C for each p);
-/// returns (D_∞, C, p).
-fn fit_limit(rows: &[(f64, f64)]) -> (f64, f64, f64) {
-    let mut best = (f64::INFINITY, 0.0, 0.0, 0.0);
-    for i in 0..=2800 {
-        let p = 0.2 + i as f64 * 1e-3;
-        let x: Vec<f64> = rows.iter().map(|r| r.0.powf(-p)).collect();
-        let y: Vec<f64> = rows.iter().map(|r| r.1).collect();
-        let n = x.len() as f64;
-        let (mx, my) = (x.iter().sum::<f64>() / n, y.iter().sum::<f64>() / n);
-        let sxy: f64 = x.iter().zip(&y).map(|(a, b)| (a - mx) * (b - my)).sum();
-        let sxx: f64 = x.iter().map(|a| (a - mx).powi(2)).sum();
-        let c = sxy / sxx;
-        let d_inf = my - c * mx;
-        let res: f64 = x
-            .iter()
-            .zip(&y)
-            .map(|(a, b)| (d_inf + c * a - b).powi(2))
-            .sum();
-        if res < best.0 {
-            best = (res, d_inf, c, p);
-        }
-    }
-    (best.1, best.2, best.3)
-}
-
 struct Outcome {
     /// (G, D at the end).
     rows: Vec<(f64, f64)>,
+    /// Richardson limit and order in 1/G through the three largest G.
     d_inf: f64,
-    p_fit: f64,
-    /// |D_G − D_∞| and its observed order in 1/G.
+    richardson_order: f64,
+    /// |D_G − D_∞|, and its least-squares order in 1/G over the four largest G.
     diffs: Vec<f64>,
     order: f64,
 }
@@ -98,13 +79,21 @@ fn study(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Outcome {
         plot = plot.with(Series::line(format!("SLS, G = {g}"), run));
         rows.push((g, d_end));
     }
-    let (d_inf, c, p_fit) = fit_limit(&rows);
+    let n = rows.len();
+    let last3 = |f: fn(&(f64, f64)) -> f64| [f(&rows[n - 3]), f(&rows[n - 2]), f(&rows[n - 1])];
+    let r = richardson(last3(|r| 1.0 / r.0), last3(|r| r.1))
+        .expect("the three largest G converge monotonically");
+    let d_inf = r.d_extrapolated;
     let diffs: Vec<f64> = rows.iter().map(|r| (r.1 - d_inf).abs()).collect();
     let inv_g: Vec<f64> = rows.iter().map(|r| 1.0 / r.0).collect();
-    let order = observed_order(&inv_g, &diffs);
-    eprintln!("{tier}: D_inf {d_inf:.5}, C {c:.4}, p {p_fit:.3}; |D_G - D_inf| {:?}, observed order {order:.3}", diffs.iter().map(|d| format!("{d:.2e}")).collect::<Vec<_>>());
+    let order = observed_order(&inv_g[n - 4..], &diffs[n - 4..]);
+    eprintln!(
+        "{tier}: Richardson D_inf {d_inf:.6}, order {:.3}; |D_G - D_inf| {:?}, observed order (4 largest G) {order:.3}",
+        r.order,
+        diffs.iter().map(|d| format!("{d:.2e}")).collect::<Vec<_>>()
+    );
     plot = plot.with(Series::line(
-        "fitted limit G -> inf",
+        "Richardson limit G -> inf",
         vec![(0.0, d_inf), (kt, d_inf)],
     ));
     plot.write_svg(&out_dir("capsule_sls").join(format!("d_xy_{tier}.svg")))
@@ -124,7 +113,7 @@ fn study(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Outcome {
     Outcome {
         rows,
         d_inf,
-        p_fit,
+        richardson_order: r.order,
         diffs,
         order,
     }
@@ -144,32 +133,34 @@ fn assert_converges(o: &Outcome) {
 #[test]
 fn sls_to_kelvin_voigt_quick() {
     let t0 = std::time::Instant::now();
-    let o = study(6.0, 3, 1.5, KT, "quick");
+    let o = study(6.0, 3, 1.0, KT, "quick");
     eprintln!("quick: {:.1} s", t0.elapsed().as_secs_f64());
     insta::assert_json_snapshot!(
         "sls_quick",
         serde_json::json!({
             "rows": o.rows.iter().zip(&o.diffs).map(|(r, d)| serde_json::json!({"G": r.0, "D": sig(r.1, 3), "diff_to_limit": sig(*d, 2)})).collect::<Vec<_>>(),
-            "D_limit": sig(o.d_inf, 3),
-            "fitted_p": sig(o.p_fit, 2),
+            "D_limit": sig(o.d_inf, 5),
+            "richardson_order": sig(o.richardson_order, 2),
             "observed_order": sig(o.order, 2),
         })
     );
     assert_converges(&o);
+    // Theory: order 1 in 1/G (an O(τ₁) error). Measured 1.00 (Richardson, G = 500–2000)
+    // and 1.0 (least squares, G = 200–2000); the band is the theory's with the margin of the
+    // 2 % that the G = 200 → 500 difference falls short of the 1/G law.
+    for (what, p) in [
+        ("Richardson", o.richardson_order),
+        ("least-squares", o.order),
+    ] {
+        assert!((0.9..1.1).contains(&p), "{what} order {p}");
+    }
+    // The paper's range G = 5–200 spans 0.3 % of D (measured 1.0e-3 of D_∞ − D_5).
     assert!(
-        (ORDER_LO..ORDER_HI).contains(&o.order),
-        "observed order {}",
-        o.order
+        o.diffs[0] / o.d_inf < 5e-3,
+        "D_5 is {} from the limit",
+        o.diffs[0]
     );
 }
-
-/// Measured at kt = 2: D_G = 0.30405, 0.30449, 0.30479, 0.30497 (G = 5, 20, 50, 200); the fit
-/// gives D_∞ = 0.30543 and p = 0.308, so |D_G − D_∞| = 1.38e-3, 9.4e-4, 6.4e-4, 4.6e-4 and the
-/// observed order is 0.305: monotone, but well below the order 1 that the SLS's E_s/E_m error
-/// predicts (reported as unexplained; the law alone converges at order 1 in the `sls` case).
-/// Band 0.25..0.40 around the measured value.
-const ORDER_LO: f64 = 0.25;
-const ORDER_HI: f64 = 0.40;
 
 /// The explicit Kelvin–Voigt dashpot at η = 10 (μ_s = 20 at a = 6) inverted an element within
 /// ten steps (step 9 at a = 6, step 10 at a = 12.5): it is far above the explicit membrane
@@ -190,9 +181,13 @@ fn kelvin_voigt_at_eta_10_is_refused_by_check() {
 }
 
 #[test]
-#[ignore = "full tier: the paper's resolution, about two and a half hours per G"]
+#[ignore = "full tier: the paper's resolution, about two and a half hours per G (six G)"]
 fn sls_to_kelvin_voigt_full() {
     let o = study(12.5, 4, 1.0, 10.0, "full");
     assert_converges(&o);
-    assert!((0.8..1.2).contains(&o.order), "observed order {}", o.order);
+    assert!(
+        (0.9..1.1).contains(&o.richardson_order),
+        "Richardson order {}",
+        o.richardson_order
+    );
 }

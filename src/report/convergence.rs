@@ -165,8 +165,24 @@ fn study(name: &str, points: Vec<Point>) -> Study {
             points[n - 1].d_stop,
         ];
         match richardson(h, d) {
-            Some(r) => (Some(r), "Richardson fit through the three finest runs".to_string()),
-            None => (None, "the three finest runs are not monotone in h: not in the asymptotic range, no order".to_string()),
+            Some(r) => (
+                Some(r),
+                "Richardson fit through the three finest runs".to_string(),
+            ),
+            None => {
+                let (d12, d23) = (d[1] - d[0], d[2] - d[1]);
+                let why = if d12.signum() != d23.signum() {
+                    format!("are not monotone in h (differences {d12:+.2e}, {d23:+.2e})")
+                } else {
+                    format!(
+                        "are monotone but their differences do not shrink ({d12:+.2e}, then {d23:+.2e})"
+                    )
+                };
+                (
+                    None,
+                    format!("the three finest runs {why}: not in the asymptotic range, no order"),
+                )
+            }
         }
     } else {
         (None, format!("{n} runs: an order needs three"))
