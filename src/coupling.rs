@@ -181,6 +181,12 @@ struct ViscosityCoupling {
     /// Node positions relative to the box origin (scratch).
     local: Vec<Vector3<Real>>,
     window: Option<Window>,
+    /// Rebuild only when a node has moved more than this since the last rebuild (0: every
+    /// step).
+    rebuild_tolerance: Real,
+    /// Node positions at the last rebuild (kept only when `rebuild_tolerance > 0`).
+    reference: Option<Vec<Vector3<Real>>>,
+    rebuilds: u64,
 }
 
 /// Margin of the interpolation/spreading box: the kernel's half support plus one node for
@@ -208,6 +214,7 @@ impl Coupling {
         dims: [usize; 3],
         mesh: &Mesh,
         viscosity: Option<(Real, Real)>,
+        viscosity_rebuild: Real,
     ) -> Coupling {
         let n = mesh.n_vertices();
         Coupling {
@@ -226,6 +233,9 @@ impl Coupling {
                 mu: Vec::new(),
                 local: Vec::with_capacity(n),
                 window: None,
+                rebuild_tolerance: viscosity_rebuild,
+                reference: None,
+                rebuilds: 0,
             }),
         }
     }
@@ -342,6 +352,34 @@ impl Coupling {
         let Some(v) = self.visc.as_mut() else {
             return Ok(());
         };
+        if let Some(r) = &v.reference {
+            let tol2 = v.rebuild_tolerance * v.rebuild_tolerance;
+            if positions
+                .iter()
+                .zip(r)
+                .all(|(x, x0)| (x - x0).norm_squared() <= tol2)
+            {
+                return Ok(());
+            }
+        }
+        self.rebuild_viscosity(lattice, positions)
+    }
+
+    /// Eqs. 2.9–2.10 for the membrane at `positions`, unconditionally. The box has a margin of
+    /// 2 nodes beyond the Heaviside band, so a field kept while nodes move by up to the
+    /// rebuild tolerance (≤ 1) still covers the membrane.
+    fn rebuild_viscosity(
+        &mut self,
+        lattice: &mut Lattice,
+        positions: &[Vector3<Real>],
+    ) -> Result<(), CouplingError> {
+        let Some(v) = self.visc.as_mut() else {
+            return Ok(());
+        };
+        v.rebuilds += 1;
+        if v.rebuild_tolerance > 0.0 {
+            v.reference = Some(positions.to_vec());
+        }
         let w = Window::around(positions, BAND + 2.0, self.dims)?;
         let dims = self.dims;
         let s_field = lattice.s_nu_field_mut();
@@ -365,6 +403,35 @@ impl Coupling {
         let mu = &v.mu;
         w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
         v.window = Some(w);
+        Ok(())
+    }
+
+    /// Node positions of the last viscosity rebuild, when the field is kept between rebuilds
+    /// (for a checkpoint).
+    pub fn viscosity_reference(&self) -> Option<&[Vector3<Real>]> {
+        self.visc.as_ref().and_then(|v| v.reference.as_deref())
+    }
+
+    /// Viscosity rebuilds so far (0 when V = 1).
+    pub fn viscosity_rebuilds(&self) -> u64 {
+        self.visc.as_ref().map_or(0, |v| v.rebuilds)
+    }
+
+    /// Restores the viscosity field after a checkpoint: rebuilt from the positions of the
+    /// last rebuild, so the kept field is the one the uninterrupted run has; `rebuilds` is
+    /// restored as counted.
+    pub fn restore_viscosity(
+        &mut self,
+        lattice: &mut Lattice,
+        reference: Option<&[Vector3<Real>]>,
+        rebuilds: u64,
+    ) -> Result<(), CouplingError> {
+        if let Some(r) = reference {
+            self.rebuild_viscosity(lattice, r)?;
+        }
+        if let Some(v) = self.visc.as_mut() {
+            v.rebuilds = rebuilds;
+        }
         Ok(())
     }
 

@@ -308,10 +308,15 @@ fn check(path: &std::path::Path, time_steps: u64) -> Result<(), String> {
     println!("cell updates       {:.3e}", cells * steps as f64);
     println!(
         "models             viscosity field: {}, SLS history: {}, bending: {}",
-        if scene.physics.v != 1.0 {
-            "yes"
+        if scene.physics.v == 1.0 {
+            "no (V = 1)".to_string()
+        } else if scene.numerics.viscosity_rebuild > 0.0 {
+            format!(
+                "yes, rebuilt when a node has moved {} since the last rebuild",
+                scene.numerics.viscosity_rebuild
+            )
         } else {
-            "no (V = 1)"
+            "yes, rebuilt every step".to_string()
         },
         if sim.capsule.membrane.law().has_history() {
             "yes"

@@ -56,6 +56,10 @@ struct State {
     force_box: [Vec<Real>; 3],
     samples: Vec<Sample>,
     wall_seconds: f64,
+    /// Node positions of the last viscosity-field rebuild, when the field is kept between
+    /// rebuilds (`numerics.viscosity_rebuild > 0`), and the rebuild count.
+    viscosity_reference: Option<Vec<[Real; 3]>>,
+    viscosity_rebuilds: u64,
 }
 
 /// A run failed: what happened, in words that name the file, field or step.
@@ -105,6 +109,8 @@ fn capture(sim: &Simulation, samples: &[Sample], wall_seconds: f64) -> State {
         force_box,
         samples: samples.to_vec(),
         wall_seconds,
+        viscosity_reference: sim.coupling.viscosity_reference().map(v3),
+        viscosity_rebuilds: sim.coupling.viscosity_rebuilds(),
     }
 }
 
@@ -133,6 +139,14 @@ fn restore(sim: &mut Simulation, st: State) -> Result<(Vec<Sample>, f64), RunErr
     }
     sim.coupling
         .set_force_window(&mut sim.lattice, st.force_window);
+    let reference = st.viscosity_reference.as_deref().map(unv3);
+    sim.coupling
+        .restore_viscosity(
+            &mut sim.lattice,
+            reference.as_deref(),
+            st.viscosity_rebuilds,
+        )
+        .map_err(out_err)?;
     Ok((st.samples, st.wall_seconds))
 }
 
@@ -478,6 +492,7 @@ fn write_summary(
             "MLUPS": cells * steps as f64 / wall.max(1e-9) / 1e6,
             "threads": rayon::current_num_threads(),
             "version": env!("CARGO_PKG_VERSION"),
+            "viscosity_rebuilds": sim.coupling.viscosity_rebuilds(),
         },
     });
     let mut plot = Plot::new(

@@ -142,6 +142,17 @@ pub struct NumericsSection {
     /// quadratic fit, whose force on a sphere does not converge with refinement; see the
     /// `helfrich` verification case). Used only when Eb > 0.
     pub curvature_fit: String,
+    /// Viscosity field (V ≠ 1 only): rebuild it only when a membrane node has moved more than
+    /// this since the last rebuild (lattice units). The signed distance moves by at most the
+    /// largest node displacement, so the field's distance is within this of the exact one
+    /// (μ within V-contrast × this / 2). Default 0: rebuilt every step (the paper's method).
+    /// Range [0, 1]. Written to the resolved scene only when non-zero.
+    #[serde(skip_serializing_if = "is_zero")]
+    pub viscosity_rebuild: Real,
+}
+
+fn is_zero(v: &Real) -> bool {
+    *v == 0.0
 }
 
 impl Default for NumericsSection {
@@ -151,6 +162,7 @@ impl Default for NumericsSection {
             forcing: "paper".into(),
             kernel: "cosine".into(),
             curvature_fit: "quartic".into(),
+            viscosity_rebuild: 0.0,
         }
     }
 }
@@ -376,6 +388,13 @@ impl Scene {
                 field: "numerics.kernel".into(),
                 value: n.kernel.clone(),
                 bound: "must be `cosine` or `peskin4`".into(),
+            });
+        }
+        if !(0.0..=1.0).contains(&n.viscosity_rebuild) {
+            return Err(SceneError::Field {
+                field: "numerics.viscosity_rebuild".into(),
+                value: n.viscosity_rebuild.to_string(),
+                bound: "must be in [0, 1] lattice units (0: every step)".into(),
             });
         }
         if !matches!(n.curvature_fit.as_str(), "quartic" | "quadratic") {

@@ -137,7 +137,13 @@ impl Simulation {
         });
         let membrane = Membrane::new(sphere.clone(), law, bending)?;
         let viscosity = (scene.physics.v != 1.0).then_some((units.nu_inner, units.nu_outer));
-        let coupling = Coupling::new(kernel, [units.nx, units.ny, units.nz], &sphere, viscosity);
+        let coupling = Coupling::new(
+            kernel,
+            [units.nx, units.ny, units.nz],
+            &sphere,
+            viscosity,
+            scene.numerics.viscosity_rebuild,
+        );
         if scene.protocol.start == StartStop::Impulsive {
             let (k, h) = (units.k, units.ny as Real);
             lattice.set_equilibrium(|_, y, _| (1.0, [k * (y as Real + 0.5 - 0.5 * h), 0.0, 0.0]));

@@ -94,3 +94,43 @@ fn resume_is_byte_identical_and_bad_checkpoints_are_refused() {
     assert!(e.contains("checkpoint.bin"), "{e}");
     assert_eq!(std::fs::read(&ck).unwrap().len(), bytes.len() / 2);
 }
+
+/// The same with the viscosity field kept between rebuilds (`numerics.viscosity_rebuild`):
+/// the checkpoint carries the node positions of the last rebuild, so the resumed run keeps the
+/// same stale field and rebuilds at the same steps as the uninterrupted one.
+#[test]
+fn resume_with_a_kept_viscosity_field_is_byte_identical() {
+    let text = SCENE.replace("tau = 1.0\n", "tau = 1.0\nviscosity_rebuild = 0.002\n");
+    let scene = Scene::from_toml(&text).unwrap();
+    let quiet = RunOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let a = dir("kept-uninterrupted");
+    run(&scene, &a, &quiet).unwrap();
+    let b = dir("kept-interrupted");
+    let total = summary(&a)["cost"]["steps"].as_u64().unwrap();
+    let _ = run(
+        &scene,
+        &b,
+        &RunOptions {
+            stop_after: Some(total * 5 / 9),
+            quiet: true,
+        },
+    );
+    resume(&b, &quiet).unwrap();
+    let (sa, sb) = (summary(&a), summary(&b));
+    assert_eq!(sa["final_state_xxh64"], sb["final_state_xxh64"]);
+    let rebuilds = sa["cost"]["viscosity_rebuilds"].as_u64().unwrap();
+    assert_eq!(rebuilds, sb["cost"]["viscosity_rebuilds"].as_u64().unwrap());
+    // The field was kept: fewer rebuilds than steps (and at least the first).
+    assert!(
+        rebuilds >= 1 && rebuilds < total,
+        "{rebuilds} rebuilds in {total} steps"
+    );
+    eprintln!("{rebuilds} rebuilds in {total} steps");
+    assert!(
+        std::fs::read(a.join("timeseries.csv")).unwrap()
+            == std::fs::read(b.join("timeseries.csv")).unwrap()
+    );
+}

@@ -277,3 +277,66 @@ fn viscosity_field_of_a_sphere() {
         serde_json::json!({ "max_distance_err": sig(worst_d, 3), "max_mu_err_rel": sig(worst_mu, 3), "sag": sig(sag, 3) })
     );
 }
+
+/// The bound behind `numerics.viscosity_rebuild`: the signed distance to a triangulated
+/// surface moves by at most the largest node displacement (every surface point is a convex
+/// combination of its triangle's nodes, so it moves by at most that much). A level-4 sphere of
+/// radius 12.5 is given pseudo-random node displacements of length up to δ (a deformation,
+/// not a translation), and at every node exact in both fields (|d| < BAND − δ) the distance
+/// must change by no more than δ; μ then by no more than (μ_c − μ_a) δ max H′ = (μ_c − μ_a) δ/2.
+#[test]
+fn viscosity_field_moves_by_at_most_the_largest_node_displacement() {
+    let a = 12.5;
+    let g = Grid::new(40, 40, 40, [true, false, true]);
+    let mesh = Mesh::icosphere(4, a).unwrap();
+    let c = Vector3::new(19.3, 20.1, 19.7);
+    let x0: Vec<_> = mesh.vertices.iter().map(|v| v + c).collect();
+    let (mu_c, mu_a) = (5.0, 1.0);
+    let mut field = ViscosityField::new(g, &mesh);
+    let (mut mu0, mut mu1) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+    field.update(&x0, mu_c, mu_a, &mut mu0);
+    let d0 = field.distance().to_vec();
+    let mut state = 0x9E37_79B9_7F4A_7C15u64;
+    let mut unit = || {
+        state ^= state << 13;
+        state ^= state >> 7;
+        state ^= state << 17;
+        (state >> 11) as f64 / (1u64 << 53) as f64
+    };
+    for delta in [0.02, 0.1, 0.5] {
+        let x1: Vec<_> = x0
+            .iter()
+            .map(|p| {
+                let v = Vector3::new(unit() - 0.5, unit() - 0.5, unit() - 0.5);
+                p + v.normalize() * delta * unit()
+            })
+            .collect();
+        let moved = x0
+            .iter()
+            .zip(&x1)
+            .map(|(p, q)| (p - q).norm())
+            .fold(0.0, f64::max);
+        field.update(&x1, mu_c, mu_a, &mut mu1);
+        let d1 = field.distance();
+        let (mut worst_d, mut worst_mu, mut n) = (0.0f64, 0.0f64, 0usize);
+        for i in 0..g.len() {
+            if d0[i].abs() < BAND - delta && d1[i].abs() < BAND - delta {
+                worst_d = worst_d.max((d1[i] - d0[i]).abs());
+                n += 1;
+            }
+            worst_mu = worst_mu.max((mu1[i] - mu0[i]).abs() / (mu_c - mu_a));
+        }
+        eprintln!(
+            "delta {delta}: largest move {moved:.4}, |d change| {worst_d:.4} on {n} nodes, mu change {worst_mu:.4} of the contrast"
+        );
+        // Exact bounds (plus round-off): the claim is an inequality, not a fit.
+        assert!(worst_d <= moved + 1e-12, "{worst_d} > {moved}");
+        assert!(
+            worst_mu <= 0.5 * moved + 1e-12,
+            "{worst_mu} > {}",
+            0.5 * moved
+        );
+        // The bound is reached within a factor 3: the nodes move in random directions.
+        assert!(worst_d > moved / 3.0, "{worst_d} much below {moved}");
+    }
+}

@@ -28,7 +28,7 @@ use super::hash::{xxh64, HashingWriter, Xxh64};
 /// First bytes of every checkpoint.
 pub const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
 /// Bumped whenever the layout above or the meaning of the payload changes.
-pub const FORMAT_VERSION: u32 = 1;
+pub const FORMAT_VERSION: u32 = 2;
 /// Longest accepted scene key; a longer length field means a damaged header.
 pub const MAX_KEY_LEN: usize = 1 << 20;
 
