@@ -408,7 +408,7 @@ mod tests {
         let h = peek(&p).unwrap();
         assert_eq!(
             (h.version, h.scene_key.as_str(), h.step),
-            (1, "scene-abc", 1234)
+            (FORMAT_VERSION, "scene-abc", 1234)
         );
         let file_len = std::fs::metadata(&p).unwrap().len();
         assert_eq!(
@@ -575,17 +575,17 @@ mod tests {
         let p = dir.join("c.ckpt");
         write(&p, "k", 3, &sample()).unwrap();
         let mut d = std::fs::read(&p).unwrap();
-        d[12..16].copy_from_slice(&2u32.to_le_bytes());
+        d[12..16].copy_from_slice(&(FORMAT_VERSION + 1).to_le_bytes());
         std::fs::write(&p, &d).unwrap();
         let err = peek(&p).unwrap_err();
         assert!(
             matches!(
                 err,
                 CheckpointError::Version {
-                    found: 2,
-                    expected: 1,
+                    found,
+                    expected: FORMAT_VERSION,
                     ..
-                }
+                } if found == FORMAT_VERSION + 1
             ),
             "{err}"
         );
