@@ -378,7 +378,10 @@ impl Coupling {
         };
         v.rebuilds += 1;
         if v.rebuild_tolerance > 0.0 {
-            v.reference = Some(positions.to_vec());
+            match &mut v.reference {
+                Some(r) => r.copy_from_slice(positions),
+                None => v.reference = Some(positions.to_vec()),
+            }
         }
         let w = Window::around(positions, BAND + 2.0, self.dims)?;
         let dims = self.dims;

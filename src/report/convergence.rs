@@ -39,8 +39,8 @@ pub struct Point {
     /// Wall seconds the run took, as recorded in its summary (across resumes; includes the
     /// slowdown from whatever else the machine ran meanwhile).
     pub wall_seconds: Real,
-    /// Milliseconds per coupled step on this machine with this build, the fastest of three
-    /// rounds of ten steps timed when the report is written.
+    /// Milliseconds per coupled step on this machine with this build, the fastest of five
+    /// rounds of twenty steps timed when the report is written.
     pub step_ms: Real,
     /// `steps × step_ms`: the cost of the run on an otherwise idle machine; the error-vs-cost
     /// plot uses it.
@@ -150,8 +150,7 @@ fn point(
 fn time_point(p: &mut Point, tau: Real, kt: Real) -> Result<(), String> {
     let sc = scene(p.radius, p.mesh_level, tau, kt);
     let mut sim = Simulation::new(&sc).map_err(|e| e.to_string())?;
-    p.step_ms = 1e3 * sim.seconds_per_step(3, 10).map_err(|e| e.to_string())?;
-    p.idle_seconds = 1e-3 * p.step_ms * p.steps;
+    p.step_ms = 1e3 * sim.seconds_per_step(5, 20).map_err(|e| e.to_string())?;
     Ok(())
 }
 
@@ -229,8 +228,20 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
     for &a in &radii {
         lattice.push(point(out, a, fixed_level, 1.0 / a, tau, kt, quiet)?);
     }
+    // The scene shared by both studies (the fixed radius at the fixed level) is timed once.
+    let mut timed: Vec<(Real, u32, Real)> = Vec::new();
     for p in mesh.iter_mut().chain(lattice.iter_mut()) {
-        time_point(p, tau, kt)?;
+        match timed
+            .iter()
+            .find(|t| t.0 == p.radius && t.1 == p.mesh_level)
+        {
+            Some(t) => p.step_ms = t.2,
+            None => {
+                time_point(p, tau, kt)?;
+                timed.push((p.radius, p.mesh_level, p.step_ms));
+            }
+        }
+        p.idle_seconds = 1e-3 * p.step_ms * p.steps;
     }
     let studies = vec![
         study("mesh (fixed lattice)", mesh),
@@ -240,7 +251,7 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         String::from("# Convergence (paper Fig. 3): Ca = 0.05, eta = 10, G = 50, V = 1\n\n");
     md.push_str(&format!(
         "Tier: {tier:?}; D at the end of the shear phase (kt = {kt}), tau = {tau}, {} threads. \
-         'ms/step (timed)' is the fastest of three rounds of ten coupled steps, timed one \
+         'ms/step (timed)' is the fastest of five rounds of twenty coupled steps, timed one \
          scene at a time when this report was written; 'idle s' = steps x that; 'recorded \
          wall s' is what the run took, shared with whatever else the machine ran.\n\n",
         rayon::current_num_threads()
