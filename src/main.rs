@@ -1,5 +1,5 @@
 //! `capsule`: the command-line tool over [`capsule_lbm::app`]: `check`, `run`, `resume`,
-//! `sweep`, `report convergence|tradeoff|extremes`, and the lattice-only `poiseuille` demo.
+//! `sweep` (or `sweep --plan slurm` and `collect`), `report convergence|tradeoff|extremes`, and the lattice-only `poiseuille` demo.
 
 use capsule_lbm::app::check;
 use capsule_lbm::app::run::{self, RunOptions};
@@ -52,12 +52,68 @@ enum Cmd {
     /// Runs an ensemble (the sweep file names a base scene and the keys to vary) several runs
     /// at a time, then fits and reports (paper §4: Table 1, Figs. 5-9) into the output folder.
     /// Finished runs are reused, interrupted ones resumed; a failed run does not stop the others.
+    ///
+    /// With `--plan slurm` nothing is run: each member's resolved scene goes into its own
+    /// folder `OUT/runs/<member>/` and Slurm job-array scripts into `OUT/slurm/` (task i runs
+    /// member i, or resumes it from its checkpoint); submit them with
+    /// `OUT/slurm/submit-members.sh` and build the report with `capsule collect OUT`.
+    /// Each task requests `--time` = time factor x `capsule check`'s time estimate of that
+    /// member, `--mem` = memory factor x its memory estimate, `--cpus-per-task` = its threads.
     Sweep {
         /// Sweep file (TOML; see `capsule_lbm::app::ensemble`).
         sweep: PathBuf,
         /// Output folder (runs go in `OUT/runs/`, the report in `OUT/ensemble.md`).
         #[arg(long)]
         out: PathBuf,
+        #[arg(long)]
+        quiet: bool,
+        /// Plan the members for a scheduler instead of running them here: `slurm`.
+        #[arg(long, value_name = "SCHEDULER")]
+        plan: Option<String>,
+        /// Slurm partition of the tasks (default: the cluster's default).
+        #[arg(long, requires = "plan")]
+        partition: Option<String>,
+        /// Slurm account the tasks are charged to.
+        #[arg(long, requires = "plan")]
+        account: Option<String>,
+        /// A module the tasks load before running (`module load M`); repeatable.
+        #[arg(long = "module", value_name = "M", requires = "plan")]
+        modules: Vec<String>,
+        /// A further sbatch option, verbatim (e.g. `--sbatch=--qos=short`); repeatable.
+        #[arg(long = "sbatch", value_name = "OPTION", requires = "plan", allow_hyphen_values = true)]
+        sbatch: Vec<String>,
+        /// Safety factor on the time estimate.
+        #[arg(long, default_value_t = 3.0, requires = "plan")]
+        time_factor: f64,
+        /// Safety factor on the memory estimate.
+        #[arg(long, default_value_t = 1.5, requires = "plan")]
+        mem_factor: f64,
+        /// The shortest --time requested, minutes.
+        #[arg(long, default_value_t = 5, requires = "plan")]
+        min_minutes: u64,
+        /// Lattice threads per member = --cpus-per-task (default: the sweep's
+        /// threads_per_run, else 1).
+        #[arg(long, requires = "plan")]
+        threads: Option<usize>,
+        /// Coupled steps timed per member for its time estimate.
+        #[arg(long, default_value_t = 10, requires = "plan")]
+        time_steps: u64,
+        /// The capsule binary the tasks run (default: this binary's path).
+        #[arg(long, requires = "plan")]
+        capsule_bin: Option<PathBuf>,
+    },
+    /// Collects a sweep planned with `capsule sweep --plan slurm`: lists every member as
+    /// finished, failed (with its error), running, interrupted or not started, and builds the
+    /// same report as the local `capsule sweep` from a complete set. An incomplete set is
+    /// refused (exit 1) unless `--allow-incomplete`, when the report names the missing runs.
+    /// With `twins = true` the first complete collect plans the twins (submit
+    /// `OUT/slurm/submit-twins.sh`, then collect again).
+    Collect {
+        /// The sweep's output folder (the `--out` of the plan).
+        dir: PathBuf,
+        /// Fit and report from the members that have finished, naming the others.
+        #[arg(long)]
+        allow_incomplete: bool,
         #[arg(long)]
         quiet: bool,
     },
@@ -151,7 +207,13 @@ fn main() {
                 .map(|plot| println!("plot: {}", plot.display()))
                 .map_err(|e| e.to_string())
         }
-        Cmd::Sweep { sweep, out, quiet } => capsule_lbm::app::ensemble::sweep(&sweep, &out, quiet)
+        Cmd::Sweep {
+            sweep,
+            out,
+            quiet,
+            plan: None,
+            ..
+        } => capsule_lbm::app::ensemble::sweep(&sweep, &out, quiet)
             .map_err(|e| e.to_string())
             .and_then(|o| {
                 println!("report: {}", out.join("ensemble.md").display());
@@ -164,6 +226,78 @@ fn main() {
                     Ok(())
                 }
             }),
+        Cmd::Sweep {
+            sweep,
+            out,
+            quiet,
+            plan: Some(scheduler),
+            partition,
+            account,
+            modules,
+            sbatch,
+            time_factor,
+            mem_factor,
+            min_minutes,
+            threads,
+            time_steps,
+            capsule_bin,
+        } => {
+            use capsule_lbm::app::ensemble::cluster;
+            if scheduler != "slurm" {
+                Err(format!("--plan `{scheduler}`: the scheduler planned for is `slurm`"))
+            } else {
+                let o = cluster::SlurmOptions {
+                    partition,
+                    account,
+                    modules,
+                    sbatch,
+                    time_factor,
+                    mem_factor,
+                    min_minutes,
+                    threads,
+                    time_steps,
+                    capsule: capsule_bin,
+                };
+                cluster::plan(&sweep, &out, &o, quiet)
+                    .map(|p| {
+                        let n = p.plan.stages[0].members.len();
+                        println!("plan: {n} members in {}", out.join("plan.json").display());
+                        println!("submit: {}", p.submit.display());
+                        println!("then: capsule collect {}", out.display());
+                    })
+                    .map_err(|e| e.to_string())
+            }
+        }
+        Cmd::Collect {
+            dir,
+            allow_incomplete,
+            quiet,
+        } => {
+            use capsule_lbm::app::ensemble::cluster;
+            cluster::collect(&dir, allow_incomplete, quiet)
+                .map_err(|e| e.to_string())
+                .and_then(|c| {
+                    print!("{}", cluster::listing(&c));
+                    for n in &c.next {
+                        println!("next: {n}");
+                    }
+                    println!("report: {}", dir.join("ensemble.md").display());
+                    if !c.missing.is_empty() {
+                        println!(
+                            "INCOMPLETE: {} run(s) missing from the report (named on it)",
+                            c.missing.len()
+                        );
+                    }
+                    if c.failed > 0 {
+                        Err(format!(
+                            "{} of {} runs failed (see the report)",
+                            c.failed, c.runs
+                        ))
+                    } else {
+                        Ok(())
+                    }
+                })
+        }
         Cmd::Poiseuille {
             out,
             width,

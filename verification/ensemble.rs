@@ -208,7 +208,7 @@ fn ensemble_bad_input_is_named() {
         "{:?}",
         ens[0].left_out
     );
-    let md = report::write(&dir.join("report"), &rows, &ens, &[], &[]).unwrap();
+    let md = report::write(&dir.join("report"), &rows, &ens, &[], &[], &[]).unwrap();
     assert!(md.contains("no fit") && !md.contains("NaN"), "{md}");
     // A sweep folder another process holds (here this test, with the folder lock the sweep
     // takes) is refused before any run starts.

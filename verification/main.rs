@@ -13,6 +13,7 @@ mod capsule_restart;
 mod capsule_sls;
 mod capsule_viscosity_ratio;
 mod cli;
+mod cluster;
 mod common;
 mod ensemble;
 mod extremes;

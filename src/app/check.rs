@@ -52,9 +52,7 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
     if time_steps > 0 {
-        let per = sim
-            .seconds_per_step(1, time_steps.min(steps))
-            .map_err(|e| e.to_string())?;
+        let per = seconds_per_step(&mut sim, time_steps)?;
         println!(
             "measured           {:.2} ms per coupled step ({:.1} MLUPS, {} threads): run ~ {:.1} min",
             per * 1e3,
@@ -64,6 +62,24 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         );
     }
     Ok(())
+}
+
+/// The measured wall time of one coupled step of `sim`: the best of one round of
+/// `time_steps` steps (at most the run's) after three warm-up steps, on the current thread
+/// pool. What `capsule check` prints as the run's time, and what a cluster plan requests.
+pub fn seconds_per_step(sim: &mut Simulation, time_steps: u64) -> Result<f64, String> {
+    let steps = sim.total_steps();
+    sim.seconds_per_step(1, time_steps.clamp(1, steps.max(1)))
+        .map_err(|e| e.to_string())
+}
+
+/// `capsule check`'s time estimate of a whole run of `scene`: (seconds, steps), from
+/// [`seconds_per_step`] on the current thread pool.
+pub fn run_seconds(scene: &Scene, time_steps: u64) -> Result<(f64, u64), String> {
+    let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
+    let steps = sim.total_steps();
+    let per = seconds_per_step(&mut sim, time_steps)?;
+    Ok((per * steps as f64, steps))
 }
 
 /// `capsule check`: the scene's parameters and cost, then the expected error from `map` (the

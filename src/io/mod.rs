@@ -9,6 +9,7 @@
 //!   `.pvd` collection that ParaView opens as a time series;
 //! - [`timeseries`]: a CSV of scalar observables, one flushed row per sample, resumable;
 //! - [`RunFolder`]: the names of a run folder's files, and reading them back;
+//! - [`SweepFolder`]: the names of a sweep folder's files (members, report, cluster plan);
 //! - [`ensure_output_dir`]: the run folder, refusing to touch a finished run.
 //!
 //! Every file that replaces an older one is written through [`atomic_write`] (temp file in the
@@ -19,11 +20,15 @@ pub mod checkpoint;
 mod hash;
 mod outdir;
 mod run_folder;
+mod sweep_folder;
 pub mod timeseries;
 pub mod vtk;
 
-pub use outdir::{ensure_output_dir, lock_output_dir, FolderLock, OutputDirError, LOCK_FILE};
+pub use outdir::{
+    ensure_output_dir, is_locked, lock_output_dir, FolderLock, OutputDirError, LOCK_FILE,
+};
 pub use run_folder::{HistoryRow, RunFolder, COLUMNS};
+pub use sweep_folder::SweepFolder;
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};

@@ -79,6 +79,18 @@ pub fn lock_output_dir(path: &Path) -> Result<FolderLock, OutputDirError> {
     }
 }
 
+/// Whether another process holds the folder's lock now (a run in progress), without waiting
+/// and without creating the lock file; `false` for a folder that was never locked.
+pub fn is_locked(path: &Path) -> bool {
+    let Ok(file) = std::fs::OpenOptions::new()
+        .write(true)
+        .open(path.join(LOCK_FILE))
+    else {
+        return false;
+    };
+    matches!(file.try_lock(), Err(std::fs::TryLockError::WouldBlock))
+}
+
 /// How long a busy folder lock is retried before the folder is refused (see
 /// [`lock_output_dir`]).
 pub const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
@@ -134,7 +146,9 @@ mod tests {
         let err = lock_output_dir(&dir).unwrap_err();
         assert!(matches!(err, OutputDirError::Busy { .. }), "{err}");
         assert!(err.to_string().contains("another capsule process"), "{err}");
+        assert!(is_locked(&dir));
         drop(first);
+        assert!(!is_locked(&dir));
         lock_output_dir(&dir).unwrap();
         assert_eq!(
             std::fs::read(dir.join(LOCK_FILE)).unwrap(),

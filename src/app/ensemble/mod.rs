@@ -28,6 +28,7 @@ use std::sync::atomic::{AtomicUsize, Ordering};
 use std::sync::Mutex;
 use std::time::Instant;
 
+pub mod cluster;
 pub mod report;
 
 /// A sweep file that cannot be used, in words that name the key.
@@ -45,6 +46,19 @@ pub enum SweepError {
     Member { label: String, msg: String },
     #[error("{0}")]
     Output(String),
+    #[error(
+        "{} run(s) have not finished, so no report was written (collect again when they have, or pass --allow-incomplete to fit what there is and name the missing on the report):\n{listing}{}",
+        .missing.len(),
+        .next.iter().map(|n| format!("next: {n}\n")).collect::<String>()
+    )]
+    Incomplete {
+        /// Every member's state, one per line.
+        listing: String,
+        /// The members (and twins) that have not finished.
+        missing: Vec<String>,
+        /// What to do next.
+        next: Vec<String>,
+    },
 }
 
 /// A parsed sweep file.
@@ -526,35 +540,15 @@ pub fn sweep(path: &Path, out: &Path, quiet: bool) -> Result<SweepOutcome, Sweep
     if sw.twins {
         let (tw, n) = report::twins(&rows, &ens);
         notes = n;
-        let tm: Vec<Member> = tw
-            .iter()
-            .map(|t| {
-                let table: toml::Table = toml::from_str(&t.scene.to_toml())
-                    .map_err(|e| SweepError::Output(e.to_string()))?;
-                member(
-                    format!(
-                        "twin_{}({}) of {}: V*={:.4}",
-                        if t.which == report::Which::Response {
-                            "s"
-                        } else {
-                            "r"
-                        },
-                        t.definition,
-                        t.of,
-                        t.v_star
-                    ),
-                    &table,
-                )
-            })
-            .collect::<Result<_, _>>()?;
+        let tm = twin_members(&tw)?;
         if !quiet && !tm.is_empty() {
             eprintln!("artificial-viscosity twins: {} runs", tm.len());
         }
         let (jobs, threads) = plan(sw.jobs, sw.threads_per_run, tm.len());
         let (jobs, _) = fit_jobs(&tm, jobs, out)?;
-        let ts = run_members(&tm, &out.join("twins"), jobs, threads, quiet)?;
+        let ts = run_members(&tm, &twins_dir(out), jobs, threads, quiet)?;
         for ((t, m), s) in tw.into_iter().zip(&tm).zip(&ts) {
-            twin_rows.push((t, row(m, s, &out.join("twins"))));
+            twin_rows.push((t, row(m, s, &twins_dir(out))));
         }
     }
     let failed = rows
@@ -562,12 +556,42 @@ pub fn sweep(path: &Path, out: &Path, quiet: bool) -> Result<SweepOutcome, Sweep
         .chain(twin_rows.iter().map(|(_, r)| r))
         .filter(|r| r.failed.is_some())
         .count();
-    let report = report::write(out, &rows, &ens, &twin_rows, &notes).map_err(SweepError::Output)?;
+    let report =
+        report::write(out, &rows, &ens, &twin_rows, &notes, &[]).map_err(SweepError::Output)?;
     Ok(SweepOutcome {
         report,
         failed,
         runs: rows.len() + twin_rows.len(),
     })
+}
+
+/// The artificial-viscosity twins as members (their label names the run they mirror).
+pub(crate) fn twin_members(tw: &[report::Twin]) -> Result<Vec<Member>, SweepError> {
+    tw.iter()
+        .map(|t| {
+            let table: toml::Table = toml::from_str(&t.scene.to_toml())
+                .map_err(|e| SweepError::Output(e.to_string()))?;
+            member(
+                format!(
+                    "twin_{}({}) of {}: V*={:.4}",
+                    if t.which == report::Which::Response {
+                        "s"
+                    } else {
+                        "r"
+                    },
+                    t.definition,
+                    t.of,
+                    t.v_star
+                ),
+                &table,
+            )
+        })
+        .collect()
+}
+
+/// The folder of a sweep's twins.
+pub fn twins_dir(out: &Path) -> PathBuf {
+    out.join("twins")
 }
 
 /// The folder of a sweep's runs.

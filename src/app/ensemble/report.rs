@@ -438,17 +438,31 @@ fn table1_rows(md: &mut String, ens: &[Ensemble], outer: bool, msgs: &mut Vec<St
 }
 
 /// Writes `runs.csv`, `ensemble.json`, `ensemble.md` and the plots into `out`. `twins` are
-/// the twin runs with their rows (same order).
+/// the twin runs with their rows (same order). `missing` names the runs of the sweep that are
+/// not in `rows` or `twins` because they have not finished (a cluster collect with
+/// `--allow-incomplete`); the report then says so first, and `ensemble.json` lists them.
 pub fn write(
     out: &Path,
     rows: &[Row],
     ens: &[Ensemble],
     twins: &[(Twin, Row)],
     notes: &[String],
+    missing: &[String],
 ) -> Result<String, String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
     write_runs_csv(out, rows, twins)?;
     let mut md = String::from("# Sweep report (paper §4)\n\n");
+    if !missing.is_empty() {
+        let _ = writeln!(
+            md,
+            "**INCOMPLETE**: {} run(s) of the sweep had not finished when this report was made; the fits below leave them out:\n",
+            missing.len()
+        );
+        for m in missing {
+            let _ = writeln!(md, "- MISSING {m}");
+        }
+        md.push('\n');
+    }
     let _ = writeln!(
         md,
         "{} runs ({} failed), {} twins. Times in units of 1/k (kτ). Every run's numbers are in `runs.csv`.\n",
@@ -469,7 +483,7 @@ pub fn write(
     fig5(&mut md, out, rows)?;
     fig8_fig9(&mut md, out, rows)?;
     std::fs::write(out.join("ensemble.md"), &md).map_err(|e| e.to_string())?;
-    write_json(out, rows, ens, twins, notes)?;
+    write_json(out, rows, ens, twins, notes, missing)?;
     Ok(md)
 }
 
@@ -929,13 +943,18 @@ fn write_json(
     ens: &[Ensemble],
     twins: &[(Twin, Row)],
     notes: &[String],
+    missing: &[String],
 ) -> Result<(), String> {
-    let json = serde_json::json!({
+    let mut json = serde_json::json!({
         "rows": rows,
         "ensembles": ens,
         "twins": twins.iter().map(|(t, r)| serde_json::json!({"twin": t, "row": r})).collect::<Vec<_>>(),
         "notes": notes,
     });
+    // Only when there is something to say, so a complete report is unchanged.
+    if !missing.is_empty() {
+        json["missing"] = serde_json::json!(missing);
+    }
     std::fs::write(
         out.join("ensemble.json"),
         serde_json::to_string_pretty(&json).map_err(|e| e.to_string())?,
