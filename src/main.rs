@@ -48,6 +48,10 @@ enum Cmd {
         out: Option<PathBuf>,
         #[arg(long)]
         quiet: bool,
+        /// Redraw the figures from the report's saved data without running anything
+        /// (`tradeoff`: from `OUT/tradeoff.json`).
+        #[arg(long)]
+        replot: bool,
     },
     /// Runs an ensemble (the sweep file names a base scene and the keys to vary) several runs
     /// at a time, then fits and reports (paper §4: Table 1, Figs. 5-9) into the output folder.
@@ -197,7 +201,11 @@ fn main() {
             tier,
             out,
             quiet,
+            replot: false,
         } => report(what, &tier, out, quiet),
+        Cmd::Report {
+            what, out, replot: true, ..
+        } => replot(what, out),
         Cmd::Resume { dir, quiet } => {
             let opts = RunOptions {
                 quiet,
@@ -308,6 +316,29 @@ fn main() {
     if let Err(e) = res {
         eprintln!("error: {e}");
         std::process::exit(1);
+    }
+}
+
+/// `capsule report WHAT --replot --out DIR`: the figures again from the saved data.
+fn replot(what: Report, out: Option<PathBuf>) -> Result<(), String> {
+    let Some(out) = out else {
+        return Err("--replot needs --out DIR, the folder of the report to redraw".into());
+    };
+    match what {
+        Report::Tradeoff => {
+            let p = out.join("tradeoff.json");
+            let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+            let map: capsule_lbm::app::tradeoff::Map =
+                serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+            for f in capsule_lbm::app::tradeoff::plot_work_precision(&out, &map)? {
+                println!("figure: {}", out.join(f).display());
+            }
+            Ok(())
+        }
+        _ => Err(format!(
+            "--replot: only `tradeoff` keeps the data of its figures in its report folder; run `capsule report {}` again",
+            what.name()
+        )),
     }
 }
 

@@ -18,6 +18,7 @@ mod common;
 mod ensemble;
 mod extremes;
 mod faults;
+mod figures;
 mod fits_reference;
 mod helfrich;
 mod ibm_hydrodynamic_radius;

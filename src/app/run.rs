@@ -549,40 +549,72 @@ fn write_summary(
             "peak_resident_bytes": super::resources::self_status_bytes("VmHWM"),
         },
     });
+    let sc = sim.scene();
+    let end_kt = samples.last().map_or(stop_kt, |s| s.kt);
     let mut plot = Plot::new(
         format!(
-            "D_xy, Ca = {}, V = {}, eta = {}, Eb = {}",
-            sim.scene().physics.ca,
-            sim.scene().physics.v,
-            sim.scene().physics.eta,
-            sim.scene().physics.eb
+            "Taylor deformation D_xy against strain kt: Ca = {}, V = {}, η = {}, Eb = {}",
+            sc.physics.ca, sc.physics.v, sc.physics.eta, sc.physics.eb
         ),
-        "kt",
+        "strain kt",
         "D_xy",
     )
-    .with(Series::line(
-        "this run",
-        samples.iter().map(|s| (s.kt, s.d_xy)).collect(),
-    ));
+    .caption(format!(
+        "{}; shear to kt = {}, then recovery; fits: eqs. 4.1-4.2 (dashed)",
+        crate::report::plot::resolution(
+            sc.capsule.radius,
+            20 * 4u64.pow(sc.capsule.mesh_level),
+            sc.numerics.tau
+        ),
+        crate::report::plot::tick(stop_kt)
+    ))
+    .x_range(0.0, end_kt.max(stop_kt))
+    .with(
+        Series::line(
+            "this run",
+            samples.iter().map(|s| (s.kt, s.d_xy)).collect(),
+        )
+        .color(0),
+    );
+    if sim.units().steps_recovery > 0 {
+        plot = plot.vline(
+            stop_kt,
+            format!("stop of the shear, kt = {}", crate::report::plot::tick(stop_kt)),
+        );
+    }
     if let Ok(f) = &response {
-        plot = plot.with(Series::line(
-            format!("fit 4.1: k tau_s = {:.3}", f.tau),
-            shear
-                .iter()
-                .map(|s| (s.kt, f.amplitude * (1.0 - (-s.kt / f.tau).exp())))
-                .collect(),
-        ));
+        plot = plot.with(
+            Series::fit(
+                format!("response fit (eq. 4.1): kτ_s = {:.3}", f.tau),
+                shear
+                    .iter()
+                    .map(|s| (s.kt, f.amplitude * (1.0 - (-s.kt / f.tau).exp())))
+                    .collect(),
+            )
+            .color(1),
+        );
     }
     if let (Ok(f), true) = (&recovery, sim.units().steps_recovery > 0) {
-        plot = plot.with(Series::line(
-            format!("fit 4.2: k tau_r = {:.3}", f.tau),
-            rec.iter()
-                .map(|s| (s.kt, f.amplitude * (-(s.kt - stop_kt) / f.tau).exp()))
-                .collect(),
-        ));
+        plot = plot.with(
+            Series::fit(
+                format!("recovery fit (eq. 4.2): kτ_r = {:.3}", f.tau),
+                rec.iter()
+                    .map(|s| (s.kt, f.amplitude * (-(s.kt - stop_kt) / f.tau).exp()))
+                    .collect(),
+            )
+            .color(2),
+        );
     }
     if let Some((name, curve)) = reference::matching(p.ca, p.v, p.eta, p.eb) {
-        plot = plot.with(Series::points(name, curve));
+        plot = plot.with(
+            // A curve under steady shear: comparable up to the stop only.
+            Series::points(
+                format!("{name} (shear)"),
+                curve.into_iter().filter(|&(kt, _)| kt <= stop_kt + 1e-9).collect(),
+            )
+            .color(6)
+                .marker(crate::report::plot::Marker::Circle),
+        );
     }
     plot.write_svg(&RunFolder::new(out).plot())
         .map_err(RunError::Output)?;

@@ -388,51 +388,7 @@ fn write(out: &Path, map: &Map) -> Result<(), String> {
             }
         );
     }
-    let mut cases: Vec<&str> = map.points.iter().map(|p| p.case.as_str()).collect();
-    cases.dedup();
-    for case in cases {
-        let mut plot = Plot::new(
-            format!("Work-precision, {case} capsule (Ca = 0.05)"),
-            "wall seconds (one thread)",
-            "relative error of D at the stop",
-        )
-        .log_log();
-        let mut knobs: Vec<&str> = map
-            .points
-            .iter()
-            .filter(|p| p.case == case)
-            .map(|p| p.knob.as_str())
-            .collect();
-        knobs.dedup();
-        for k in knobs {
-            let mut pts: Vec<(Real, Real)> = map
-                .points
-                .iter()
-                .filter(|p| p.case == case && p.knob == k && p.err_d > 0.0)
-                .map(|p| (p.wall_seconds, p.err_d))
-                .collect();
-            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
-            if !pts.is_empty() {
-                plot = plot.with(if pts.len() > 1 {
-                    Series::line(k, pts)
-                } else {
-                    Series::points(k, pts)
-                });
-            }
-        }
-        let front: Vec<(Real, Real)> = {
-            let mut f: Vec<(Real, Real)> = map
-                .points
-                .iter()
-                .filter(|p| p.case == case && p.pareto && p.err_d > 0.0)
-                .map(|p| (p.wall_seconds, p.err_d))
-                .collect();
-            f.sort_by(|a, b| a.0.total_cmp(&b.0));
-            f
-        };
-        plot = plot.with(Series::points("Pareto front", front));
-        let file = format!("work_precision_{case}.svg");
-        plot.write_svg(&out.join(&file))?;
+    for file in plot_work_precision(out, map)? {
         let _ = writeln!(md, "\n![]({file})");
     }
     std::fs::write(out.join("tradeoff.md"), md).map_err(|e| e.to_string())?;
@@ -441,6 +397,80 @@ fn write(out: &Path, map: &Map) -> Result<(), String> {
         serde_json::to_string_pretty(map).map_err(|e| e.to_string())?,
     )
     .map_err(|e| e.to_string())
+}
+
+/// The work-precision figures of a map (one per case), written into `out`; their file names.
+/// Each knob's runs are joined in the order of their cost and labelled with their setting;
+/// the Pareto front is the dashed black line. `capsule report tradeoff --replot --out DIR`
+/// redraws them from `DIR/tradeoff.json` without running anything.
+pub fn plot_work_precision(out: &Path, map: &Map) -> Result<Vec<String>, String> {
+    use crate::report::plot::resolution;
+    let caption = match crate::scene::Scene::from_toml(&map.base) {
+        Ok(b) => format!(
+            "base: {}, Re = {}; each knob turned alone; error against the case's reference (not drawn)",
+            resolution(b.capsule.radius, 20 * 4u64.pow(b.capsule.mesh_level), b.numerics.tau),
+            b.physics.re
+        ),
+        Err(_) => "each knob turned alone; error against the case's reference (not drawn)".into(),
+    };
+    let mut files = Vec::new();
+    let mut cases: Vec<&str> = map.points.iter().map(|p| p.case.as_str()).collect();
+    cases.dedup();
+    for case in cases {
+        let mut plot = Plot::new(
+            format!("Work-precision, {case} capsule (Ca = 0.05): D error against wall time"),
+            "wall seconds (one lattice thread)",
+            "relative error of D at the stop",
+        )
+        .caption(caption.clone())
+        .log_log();
+        let mut knobs: Vec<&str> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case)
+            .map(|p| p.knob.as_str())
+            .collect();
+        knobs.dedup();
+        for (k, knob) in knobs.iter().enumerate() {
+            let mut pts: Vec<(Real, Real, String)> = map
+                .points
+                .iter()
+                .filter(|p| p.case == case && p.knob == *knob && p.err_d > 0.0)
+                .map(|p| {
+                    // `Re = 0.5, tau = 0.8 (tau 0.8)`: the setting once, with the paper's letters.
+                    let set = p.setting.split(" (").next().unwrap_or(&p.setting);
+                    (
+                        p.wall_seconds,
+                        p.err_d,
+                        set.replace("tau", "τ").replace("radius", "a").replace('"', ""),
+                    )
+                })
+                .collect();
+            pts.sort_by(|a, b| a.0.total_cmp(&b.0));
+            if !pts.is_empty() {
+                let xy = pts.iter().map(|p| (p.0, p.1)).collect();
+                // One run: its setting in the legend; several: each labelled at its point.
+                plot = plot.with(if pts.len() == 1 {
+                    Series::points(format!("{knob}: {}", pts[0].2), xy).color(k)
+                } else {
+                    let labels = pts.iter().map(|p| p.2.clone()).collect();
+                    Series::line_points(*knob, xy).labels(labels).color(k)
+                });
+            }
+        }
+        let mut front: Vec<(Real, Real)> = map
+            .points
+            .iter()
+            .filter(|p| p.case == case && p.pareto && p.err_d > 0.0)
+            .map(|p| (p.wall_seconds, p.err_d))
+            .collect();
+        front.sort_by(|a, b| a.0.total_cmp(&b.0));
+        plot = plot.with(Series::fit("Pareto front", front).color(6));
+        let file = format!("work_precision_{case}.svg");
+        plot.write_svg(&out.join(&file))?;
+        files.push(file);
+    }
+    Ok(files)
 }
 
 /// The curated speed-accuracy map (`capsule report tradeoff --tier full --out

@@ -10,7 +10,7 @@
 
 use crate::analysis::fits::{self, Bilinear};
 use crate::io::{HistoryRow, RunFolder};
-use crate::report::plot::{Plot, Series};
+use crate::report::plot::{self, Marker, Plot, Series};
 use crate::scene::Scene;
 use crate::Real;
 use serde::Serialize;
@@ -163,6 +163,29 @@ impl Ensemble {
             .iter()
             .map(|&i| rows[i].v())
             .fold(Real::INFINITY, Real::min)
+    }
+}
+
+/// The figures' caption: the resolution a, N, τ of the runs (of the first when they differ).
+fn caption(rows: &[&Row]) -> String {
+    let Some(r) = rows.first() else {
+        return String::new();
+    };
+    let sc = &r.scene;
+    let res = plot::resolution(
+        sc.capsule.radius,
+        20 * 4u64.pow(sc.capsule.mesh_level),
+        sc.numerics.tau,
+    );
+    let same = rows.iter().all(|x| {
+        x.scene.capsule.radius == sc.capsule.radius
+            && x.scene.capsule.mesh_level == sc.capsule.mesh_level
+            && x.scene.numerics.tau == sc.numerics.tau
+    });
+    if same {
+        res
+    } else {
+        format!("{res} (first run; the runs differ)")
     }
 }
 
@@ -631,15 +654,17 @@ fn tau_plots(
         ),
         ("eta", Row::eta, "V", Row::v),
     ] {
+        let (xn, on) = (greek(xname), greek(oname));
         let mut plot = Plot::new(
-            format!("k tau_{s} against {xname}, {}", e.short),
-            xname,
-            format!("k tau_{s}"),
-        );
-        for (o, mut pts) in by(key, other) {
+            format!("kτ_{s} against {xn}, {} (markers: runs; dashed: bilinear fit, eq. 4.{})", e.short, if s == "s" { 5 } else { 6 }),
+            xn,
+            format!("kτ_{s}"),
+        )
+        .caption(caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>()));
+        for (gk, (o, mut pts)) in by(key, other).into_iter().enumerate() {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             let ov = o as Real / 1e6;
-            plot = plot.with(Series::points(format!("{oname} = {ov}"), pts.clone()));
+            plot = plot.with(Series::points(format!("{on} = {ov}"), pts.clone()).color(gk));
             if let Ok(f) = e.fit(which) {
                 let line: Vec<(Real, Real)> = pts
                     .iter()
@@ -648,7 +673,7 @@ fn tau_plots(
                         (x, f.a * eta + f.b * v + f.c)
                     })
                     .collect();
-                plot = plot.with(Series::line(format!("fit, {oname} = {ov}"), line));
+                plot = plot.with(Series::fit(format!("fit, {on} = {ov}"), line).color(gk));
             }
         }
         let file = format!("ensemble{gi}_tau_{s}_vs_{xname}.svg");
@@ -707,44 +732,47 @@ fn fig6_fig7(
             .filter_map(|(t, r)| r.time(which).as_ref().ok().map(|x| (t.v_star, x.k_tau)))
             .collect()
     };
+    let cap = caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>());
     let mut p6 = Plot::new(
-        format!("Fig. 6: k tau_{s}, V and V* = V + (a/b) eta, {}", e.short),
-        "V (squares) / V* (triangles)",
-        format!("k tau_{s}"),
+        format!("Fig. 6: kτ_{s} against V and V* = V + (a/b)η (eq. 4.7), {}", e.short),
+        "V (squares), V* (triangles; twins: diamonds, crosses)",
+        format!("kτ_{s}"),
     )
-    .with(Series::line("eta = 0, against V", squares_v))
-    .with(Series::points(
-        format!("V = {base}, eta > 0, against V*"),
-        tri_v,
-    ));
-    for (def, name) in [
-        ("eta", "elastic twins at V* (fit in eta)"),
-        ("eta_a", "elastic twins at V* (fit in eta_a = V eta)"),
+    .caption(cap.clone())
+    .with(Series::line_points("η = 0: kτ against V", squares_v).marker(Marker::Square).color(0))
+    .with(
+        Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v)
+            .marker(Marker::Triangle)
+            .color(1),
+    );
+    for (def, name, m, c) in [
+        ("eta", "elastic twins at V* (fit in η)", Marker::Diamond, 2),
+        ("eta_a", "elastic twins at V* (fit in η_a = Vη)", Marker::Cross, 3),
     ] {
         let pts = twin_pts(def);
         if !pts.is_empty() {
-            p6 = p6.with(Series::points(name, pts));
+            p6 = p6.with(Series::points(name, pts).marker(m).color(c));
         }
     }
     let file6 = format!("ensemble{gi}_fig6_tau_{s}.svg");
     p6.write_svg(&out.join(&file6))?;
     let file7 = format!("ensemble{gi}_fig7_tau_{s}.svg");
     Plot::new(
-        format!(
-            "Fig. 7: k tau_{s}, eta and eta* = (b/a)(V* - V), {}",
-            e.short
-        ),
-        "eta (squares) / eta* (triangles)",
-        format!("k tau_{s}"),
+        format!("Fig. 7: kτ_{s} against η and η* = (b/a)(V − V_0) (eq. 4.8), {}", e.short),
+        "η (squares), η* (triangles)",
+        format!("kτ_{s}"),
     )
-    .with(Series::line(
-        format!("V = {base}, against eta"),
-        squares_eta,
-    ))
-    .with(Series::points(
-        format!("eta = 0, V* > {base}, against eta*"),
-        tri_eta,
-    ))
+    .caption(cap)
+    .with(
+        Series::line_points(format!("V = {base}: kτ against η"), squares_eta)
+            .marker(Marker::Square)
+            .color(0),
+    )
+    .with(
+        Series::points(format!("η = 0, V > {base}: kτ against η*"), tri_eta)
+            .marker(Marker::Triangle)
+            .color(1),
+    )
     .write_svg(&out.join(&file7))?;
     let _ = writeln!(md, "![]({file6}) ![]({file7})");
     Ok(())
@@ -811,13 +839,15 @@ fn fig5(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
                 .or_default()
                 .push((x, r));
         }
+        let normg = greek(norm);
         let mut plot = Plot::new(
-            format!("Fig. 5: normalised times against {param}"),
+            format!("Fig. 5: response and recovery times over {normg} against {param}"),
             param,
-            format!("tau / {norm}"),
-        );
+            format!("τ / {normg}"),
+        )
+        .caption(caption(&rows.iter().collect::<Vec<_>>()));
         let mut any = false;
-        for (k, mut v) in groups {
+        for (gk, (k, mut v)) in groups.into_iter().enumerate() {
             v.sort_by(|a, b| a.0.total_cmp(&b.0));
             if v.len() < 2 {
                 continue;
@@ -837,10 +867,18 @@ fn fig5(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
                     .collect();
                 if pts.len() >= 2 {
                     any = true;
-                    plot = plot.with(Series::line(
-                        format!("tau_{} / {norm}, {name}", which.sub()),
-                        pts,
-                    ));
+                    plot = plot.with(
+                        Series::line_points(
+                            format!("τ_{} / {normg}, {}", which.sub(), greek(&name)),
+                            pts,
+                        )
+                        .color(2 * gk + usize::from(which == Which::Recovery))
+                        .marker(if which == Which::Response {
+                            Marker::Circle
+                        } else {
+                            Marker::Square
+                        }),
+                    );
                 }
             }
         }
@@ -890,7 +928,7 @@ fn fig8_fig9(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
                 .map(|x| x.kt)
                 .fold(0.0, Real::max)
         };
-        let pick = |h: &[HistoryRow], theta: bool| -> Vec<(Real, Real)> {
+        let pick = |h: &[HistoryRow], theta: bool, amp: Real| -> Vec<(Real, Real)> {
             let t0 = stop(h);
             h.iter()
                 .filter(|x| {
@@ -904,7 +942,7 @@ fn fig8_fig9(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
                         } else {
                             x.kt - t0
                         },
-                        if theta { x.theta } else { x.d_xy },
+                        if theta { x.theta } else { x.d_xy / amp },
                     )
                 })
                 .collect()
@@ -913,27 +951,47 @@ fn fig8_fig9(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
             Which::Response => ("fig8", "kt"),
             Which::Recovery => ("fig9", "kt - kt_stop"),
         };
+        let (amp, fign) = match which {
+            Which::Response => ("D_max", "Fig. 8"),
+            Which::Recovery => ("D_stop", "Fig. 9"),
+        };
         for (theta, q) in [(false, "D_xy"), (true, "theta")] {
             if which == Which::Recovery && theta {
                 continue;
             }
             let file = format!("{fig}_equal_tau_{}_{q}.svg", which.sub());
-            Plot::new(
-                format!(
-                    "{q} of two runs with k tau_{} within {:.1} %",
-                    which.sub(),
-                    100.0 * rel
-                ),
-                xl,
-                q,
-            )
-            .with(Series::line(a.label.clone(), pick(&ha, theta)))
-            .with(Series::line(b.label.clone(), pick(&hb, theta)))
-            .write_svg(&out.join(&file))?;
+            let (title, yl) = if theta {
+                (
+                    format!("{fign}: inclination θ of the two runs whose kτ_{} differ by {:.1} %", which.sub(), 100.0 * rel),
+                    "θ (radians)".to_string(),
+                )
+            } else {
+                (
+                    format!("{fign}: D_xy/{amp} of the two runs whose kτ_{} differ by {:.1} %", which.sub(), 100.0 * rel),
+                    format!("D_xy / {amp}"),
+                )
+            };
+            let name = |r: &Row, t: &Time| {
+                format!("{} ({amp} = {:.3}, kτ_{} = {:.3})", greek(&r.label), t.amplitude, which.sub(), t.k_tau)
+            };
+            Plot::new(title, xl, yl)
+                .caption(format!(
+                    "{}; amplitudes {:.1} % apart, so each curve is divided by its own to compare the time scales",
+                    caption(&[a, b]),
+                    100.0 * (ta.amplitude - tb.amplitude).abs() / (0.5 * (ta.amplitude + tb.amplitude))
+                ))
+                .with(Series::line(name(a, ta), pick(&ha, theta, ta.amplitude)).color(0))
+                .with(Series::line(name(b, tb), pick(&hb, theta, tb.amplitude)).color(1).dashed())
+                .write_svg(&out.join(&file))?;
             let _ = writeln!(md, "![]({file})");
         }
     }
     Ok(())
+}
+
+/// `eta` and `tau` spelt as the paper does (η, τ) in figure text.
+fn greek(s: &str) -> String {
+    s.replace("eta", "η").replace("tau", "τ")
 }
 
 /// `ensemble.json`: rows, ensembles, twins and notes.
