@@ -226,10 +226,11 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         rayon::current_num_threads()
     ));
     let mut cost_plot = Plot::new(
-        "Error against cost",
+        format!("Error against cost: |D − D_Richardson| at kt = {kt} against idle wall time"),
         "idle wall seconds (steps x timed ms/step)",
         "|D - D_Richardson|",
     )
+    .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; a and N of each run beside its point"))
     .log_log();
     for s in &studies {
         md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | steps | cell updates | ms/step (timed) | idle s | recorded wall s |\n|---|---|---|---|---|---|---|---|---|\n", s.name));
@@ -259,30 +260,51 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         } else {
             "lattice"
         };
-        Plot::new(format!("Convergence, {}", s.name), "h", "D_xy at the stop")
-            .with(Series::points(
-                "runs",
-                s.points.iter().map(|p| (p.h, p.d_stop)).collect(),
-            ))
-            .write_svg(&out.join(format!("convergence_{slug}.svg")))?;
+        let label = |p: &StudyPoint| {
+            format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level))
+        };
+        let mut conv = Plot::new(format!("Convergence, {}: D_xy at the stop against h", s.name), "h", "D_xy at the stop")
+            .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}, D at kt = {kt}; a and N of each run beside its point"))
+            .with(
+                Series::points("runs", s.points.iter().map(|p| (p.h, p.d_stop)).collect())
+                    .labels(s.points.iter().map(label).collect()),
+            );
+        if let Some(r) = &s.richardson {
+            let (h0, h1) = s
+                .points
+                .iter()
+                .fold((Real::INFINITY, 0.0 as Real), |(a, b), p| (a.min(p.h), b.max(p.h)));
+            conv = conv.with(
+                Series::fit(
+                    format!("Richardson limit D = {:.5} (order {:.2})", r.d_extrapolated, r.order),
+                    vec![(0.0, r.d_extrapolated), (h1.max(h0), r.d_extrapolated)],
+                )
+                .color(6),
+            );
+        }
+        conv.write_svg(&out.join(format!("convergence_{slug}.svg")))?;
         // Paper Fig. 3: D_xy(kt) of every run of the study.
-        let mut curves = Plot::new(format!("D_xy(kt), {} (paper Fig. 3)", s.name), "kt", "D_xy");
+        let mut curves = Plot::new(format!("Paper Fig. 3: D_xy(kt), {}", s.name), "strain kt", "D_xy")
+            .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; shear from rest"));
         for p in &s.points {
             let h = RunFolder::new(point_dir(out, p.radius, p.mesh_level)).read_history();
             curves = curves.with(Series::line(
-                format!("a = {}, level {}", p.radius, p.mesh_level),
+                label(p),
                 h.iter().map(|r| (r.kt, r.d_xy)).collect(),
             ));
         }
         curves.write_svg(&out.join(format!("d_xy_{slug}.svg")))?;
         if let Some(r) = &s.richardson {
-            cost_plot = cost_plot.with(Series::points(
-                s.name.clone(),
-                s.points
-                    .iter()
-                    .map(|p| (p.idle_seconds, (p.d_stop - r.d_extrapolated).abs()))
-                    .collect(),
-            ));
+            cost_plot = cost_plot.with(
+                Series::line_points(
+                    s.name.clone(),
+                    s.points
+                        .iter()
+                        .map(|p| (p.idle_seconds, (p.d_stop - r.d_extrapolated).abs()))
+                        .collect(),
+                )
+                .labels(s.points.iter().map(label).collect()),
+            );
         }
     }
     cost_plot.write_svg(&out.join("error_vs_cost.svg"))?;

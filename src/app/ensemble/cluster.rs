@@ -680,6 +680,8 @@ pub fn listing(c: &Collected) -> String {
 pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collected, SweepError> {
     use report::Row;
     let mut plan = read_plan(out)?;
+    // Absolute: a twins' stage planned here writes scripts that run elsewhere.
+    let out = &std::fs::canonicalize(out).map_err(|e| out_err(format!("{}: {e}", out.display())))?;
     let sf = SweepFolder::new(out);
     let _lock = crate::io::lock_output_dir(out).map_err(out_err)?;
     let stage_states = |stage: &Stage, runs: &Path| -> Vec<(String, State)> {
