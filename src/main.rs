@@ -189,6 +189,9 @@ enum Report {
     /// The immersed boundary's hydrodynamic radius: a_h - a of a translating marker shell
     /// against Hasimoto's periodic drag, per kernel.
     HydrodynamicRadius,
+    /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
+    /// and without the radius correction (capillary and radius ladders).
+    Bias,
 }
 
 impl Report {
@@ -198,6 +201,7 @@ impl Report {
             Report::Tradeoff => "tradeoff",
             Report::Extremes => "extremes",
             Report::HydrodynamicRadius => "hydrodynamic_radius",
+            Report::Bias => "bias",
         }
     }
 }
@@ -264,6 +268,17 @@ fn report(what: Report, tier: &str, out: Option<PathBuf>, quiet: bool) -> Result
                 ms.len(),
                 out.join("hydrodynamic_radius.md").display()
             );
+            Ok(())
+        }
+        Report::Bias => {
+            let s = capsule_lbm::app::bias::report(out, tier == Tier::Full, quiet)?;
+            if let Some(b) = &s.budget {
+                println!(
+                    "a = {}: total {:+.4} against R&P, remainder {:+.4}",
+                    b.radius, b.total, b.remainder
+                );
+            }
+            println!("{} runs; report: {}", s.runs.len(), out.join("bias.md").display());
             Ok(())
         }
     }

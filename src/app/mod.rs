@@ -9,6 +9,7 @@
 //! `viscosity`, `coupling`, `sim`, `analysis`) and the leaves (`io`, `report`); nothing below
 //! imports it.
 
+pub mod bias;
 pub mod check;
 pub mod convergence;
 pub mod ensemble;
