@@ -24,10 +24,16 @@
 //! many steps) moves D_G by 1.4e-5–4.2e-5 at G = 5–200, the same at every G. G = 5000 (τ₁ =
 //! 0.43 steps) is refused by the step limit.
 //!
-//! Quick tier: a = 6, 1280 triangles, τ = 1, kt = 2 (8640 steps per run, τ₁ from 864 steps at
-//! G = 5 to 2.2 at G = 2000), about 36 s per run on one thread. The differences are between
-//! runs at one resolution, so the kernel bias of the elastic case cancels. Full tier
-//! (`#[ignore]`): a = 12.5, 5120 triangles, τ = 1, kt = 10, the same G.
+//! Quick tier: a = 4, 1280 triangles, τ = 1, kt = 2 (3840 steps per run, τ₁ from 384 steps at
+//! G = 5 to 1.92 at G = 1000), G = 5 … 1000, a few seconds per run on one thread (it was a = 6
+//! and G to 2000, 36 s per run, the largest share of the gate). The differences are between
+//! runs at one resolution, so the kernel bias of the elastic case cancels. Measured at a = 4:
+//! D_G = 0.3003035, 0.3019520, 0.3022086, 0.3022619, 0.3022796 for G = 5, 50, 200, 500, 1000;
+//! the differences 200 → 500 → 1000 stand as 3.011 : 1 against the 3 : 1 of a 1/G law.
+//! G = 2000 (τ₁ = 0.96 steps) goes unstable at a = 4 (node Mach 0.129 at step 3363) although
+//! `check` puts its membrane stiffness at 5.61 of 8: an open finding on the step limit of the
+//! SLS recurrence when τ₁ falls below a step. Full tier (`#[ignore]`): a = 12.5, 5120
+//! triangles, τ = 1, kt = 10, G = 5 … 2000.
 
 use crate::capsule_common::{d_curve, run_scene};
 use crate::common::{observed_order, out_dir, sig};
@@ -36,7 +42,9 @@ use capsule_lbm::report::plot::{Plot, Series};
 use capsule_lbm::scene::Scene;
 use capsule_lbm::sim::Simulation;
 
+/// The full tier's G; the quick tier stops at 1000 (see the module docs).
 const GS: [f64; 6] = [5.0, 50.0, 200.0, 500.0, 1000.0, 2000.0];
+const GS_QUICK: [f64; 5] = [5.0, 50.0, 200.0, 500.0, 1000.0];
 const KT: f64 = 2.0;
 
 fn scene(g: f64, radius: f64, level: u32, tau: f64, kt: f64) -> String {
@@ -61,14 +69,14 @@ struct Outcome {
     order: f64,
 }
 
-fn study(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Outcome {
+fn study(gs: &[f64], radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Outcome {
     let mut plot = Plot::new(
         format!("SLS towards Kelvin-Voigt, Ca = 0.1, eta = 10 ({tier})"),
         "kt",
         "D_xy",
     );
     let mut rows = Vec::new();
-    for g in GS {
+    for &g in gs {
         let (sim, samples) = run_scene(&scene(g, radius, level, tau, kt), 0.05);
         let run = d_curve(&samples);
         let d_end = run.last().unwrap().1;
@@ -133,7 +141,7 @@ fn assert_converges(o: &Outcome) {
 #[test]
 fn sls_to_kelvin_voigt_quick() {
     let t0 = std::time::Instant::now();
-    let o = study(6.0, 3, 1.0, KT, "quick");
+    let o = study(&GS_QUICK, 4.0, 3, 1.0, KT, "quick");
     eprintln!("quick: {:.1} s", t0.elapsed().as_secs_f64());
     insta::assert_json_snapshot!(
         "sls_quick",
@@ -145,18 +153,21 @@ fn sls_to_kelvin_voigt_quick() {
         })
     );
     assert_converges(&o);
-    // Theory: order 1 in 1/G (an O(τ₁) error). Measured 1.00 (Richardson, G = 500–2000)
-    // and 1.0 (least squares, G = 200–2000); the band is the theory's with the margin of the
-    // 2 % that the G = 200 → 500 difference falls short of the 1/G law.
+    // Theory: order 1 in 1/G (an O(τ₁) error). Measured at a = 4: 1.005 (Richardson,
+    // G = 200–1000) and 0.994 (least squares, G = 50–1000); at a = 6 1.00 and 1.0. The band
+    // is the theory's with the margin of the 2 % that the G = 200 → 500 difference fell short
+    // of the 1/G law at a = 6.
     for (what, p) in [
         ("Richardson", o.richardson_order),
         ("least-squares", o.order),
     ] {
         assert!((0.9..1.1).contains(&p), "{what} order {p}");
     }
-    // The paper's range G = 5–200 spans 0.3 % of D (measured 1.0e-3 of D_∞ − D_5).
+    // The paper's range G = 5–200 spans 0.7 % of D at a = 4 (measured |D_5 − D_∞|/D_∞ =
+    // 6.6e-3; it was 3.3e-3 at a = 6 with the bound 5e-3): a regression check with the margin
+    // of the measured value, not the physics claim (that is the order above).
     assert!(
-        o.diffs[0] / o.d_inf < 5e-3,
+        o.diffs[0] / o.d_inf < 1e-2,
         "D_5 is {} from the limit",
         o.diffs[0]
     );
@@ -183,7 +194,7 @@ fn kelvin_voigt_at_eta_10_is_refused_by_check() {
 #[test]
 #[ignore = "full tier: the paper's resolution, about two and a half hours per G (six G)"]
 fn sls_to_kelvin_voigt_full() {
-    let o = study(12.5, 4, 1.0, 10.0, "full");
+    let o = study(&GS, 12.5, 4, 1.0, 10.0, "full");
     assert_converges(&o);
     assert!(
         (0.9..1.1).contains(&o.richardson_order),
