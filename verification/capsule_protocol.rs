@@ -5,7 +5,9 @@
 //!   recovers; the two start/stop modes (impulsive, walls only) are compared.
 //! - **Determinism**: one and two threads give bitwise the same capsule and lattice, with the
 //!   viscosity field, the SLS history and bending all on.
-//! Quick tier a = 6 (1280 triangles), τ = 1.5; tolerances are the errors measured there.
+//! Quick tier a = 6 (1280 triangles), τ = 1.5, except the recovery case at a = 4 (1280
+//! triangles: a qualitative claim, at a seventh of the cost); tolerances are the errors
+//! measured there.
 
 use crate::capsule_common::{d_curve, run_scene};
 use crate::common::{out_dir, sig};
@@ -50,10 +52,10 @@ fn small_deformation_limit() {
 
 #[test]
 fn recovery_in_both_start_stop_modes() {
-    let mut plot = Plot::new("Shear then recovery, Ca = 0.05 (a = 6)", "kt", "D_xy");
+    let mut plot = Plot::new("Shear then recovery, Ca = 0.05 (a = 4, 1280 triangles, tau = 1.5)", "kt", "D_xy");
     let mut rows = Vec::new();
     for mode in ["impulsive", "walls"] {
-        let toml = format!("[capsule]\nradius = 6.0\nmesh_level = 3\n[protocol]\nshear_kt = 2.5\nrecovery_kt = 2.5\nstart = \"{mode}\"\n[numerics]\ntau = 1.5\n");
+        let toml = format!("[capsule]\nradius = 4.0\nmesh_level = 3\n[protocol]\nshear_kt = 2.5\nrecovery_kt = 2.5\nstart = \"{mode}\"\n[numerics]\ntau = 1.5\n");
         let (sim, samples) = run_scene(&toml, 0.05);
         let stop = samples
             .iter()
@@ -71,8 +73,8 @@ fn recovery_in_both_start_stop_modes() {
             "{mode}: D(stop) {:.4} D(end) {:.4} area excess {area_excess_stop:.4} -> {area_excess_end:.4}, max volume drift {vol:.2e}",
             stop.d_xy, last.d_xy
         );
-        // Recovery: D falls by more than 5x over kt = 2.5 (measured 0.285 -> 0.012 impulsive,
-        // 0.284 -> 0.015 walls only).
+        // Recovery: D falls by more than 5x over kt = 2.5 (measured at a = 4: 0.279 -> 0.021
+        // impulsive, 0.278 -> 0.025 walls only; at a = 6 0.285 -> 0.012 and 0.284 -> 0.015).
         assert!(
             last.d_xy < stop.d_xy / 5.0,
             "{mode}: D {} -> {}",
@@ -83,8 +85,8 @@ fn recovery_in_both_start_stop_modes() {
             area_excess_end < area_excess_stop / 5.0,
             "{mode}: area does not recover"
         );
-        // Volume: measured drift ≤ 1.1e-3 (impulsive: the stop resets the fluid) at this
-        // resolution; bound 2e-3.
+        // Volume: measured drift at a = 4 1.54e-3 (impulsive: the stop resets the fluid) and
+        // 5.9e-4 (walls only); at a = 6 it was ≤ 1.1e-3. Bound 2e-3, unchanged.
         assert!(vol < 2e-3, "{mode}: volume drift {vol}");
         plot = plot.with(Series::line(mode, d_curve(&samples)));
         rows.push(serde_json::json!({"mode": mode, "D_stop": sig(stop.d_xy, 3), "D_end": sig(last.d_xy, 3)}));
