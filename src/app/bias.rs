@@ -176,12 +176,16 @@ fn members(p: &Plan) -> Result<Vec<Member>, String> {
         let t = scene(a, 0.05, p.level, p.shear_kt, 0.0, "hydrodynamic");
         add(format!("a={a} Ca=0.05 hydrodynamic"), t);
     }
-    for c in CORRECTIONS {
+    // Then the corrected radius ladder, the paper's, and the capillary ladder from the largest
+    // Ca down (the corrected first): the order in which the answers matter.
+    for c in ["hydrodynamic", "none"] {
         for &a in &p.radii {
             let t = scene(a, 0.05, p.level, p.shear_kt, p.recovery_kt, c);
             add(format!("a={a} Ca=0.05 {c}"), t);
         }
-        for &ca in &p.capillary {
+    }
+    for c in ["hydrodynamic", "none"] {
+        for &ca in p.capillary.iter().rev() {
             let rec = if ca == 0.05 && p.radii.contains(&p.budget_radius) {
                 p.recovery_kt
             } else {
@@ -193,12 +197,12 @@ fn members(p: &Plan) -> Result<Vec<Member>, String> {
     }
     let arr = |x: [Real; 3]| Array(x.iter().map(|&v| F(v)).collect());
     let knobs: Vec<(&str, &str, toml::Value)> = vec![
-        ("walls farther", "domain.size_radii", arr([10.0, 10.0 * p.walls, 8.0])),
-        ("images 1.5x", "domain.size_radii", arr([15.0, 10.0, 12.0])),
-        ("Re=0.025", "physics.Re", F(0.025)),
-        ("tau=1.5", "numerics.tau", F(1.5)),
         ("peskin4", "numerics.kernel", S("peskin4".into())),
         ("level+1", "capsule.mesh_level", I(p.level as i64 + 1)),
+        ("tau=1.5", "numerics.tau", F(1.5)),
+        ("walls farther", "domain.size_radii", arr([10.0, 10.0 * p.walls, 8.0])),
+        ("Re=0.025", "physics.Re", F(0.025)),
+        ("images 1.5x", "domain.size_radii", arr([15.0, 10.0, 12.0])),
     ];
     for (name, key, val) in knobs {
         let mut t = scene(p.budget_radius, 0.05, p.level, p.shear_kt, 0.0, "hydrodynamic");
