@@ -57,6 +57,13 @@ pub struct BiasRun {
     /// This run's D at `kt_ref`, and R&P's.
     pub d_at_ref: Option<Real>,
     pub d_ref: Option<Real>,
+    /// The same against Pozrikidis 1995 (short records: its last strain, kt ≤ 2).
+    #[serde(default)]
+    pub kt_p95: Option<Real>,
+    #[serde(default)]
+    pub d_at_p95: Option<Real>,
+    #[serde(default)]
+    pub d_p95: Option<Real>,
     pub k_tau_s: Option<Real>,
     pub k_tau_r: Option<Real>,
     pub cell_updates: Real,
@@ -248,7 +255,7 @@ fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
             .collect();
     let s = &m.scene;
     let kt_stop = f("/at_stop/kt").ok_or("no at_stop")?;
-    let (kt_ref, d_at_ref, d_ref) = match rp1998(s.physics.ca) {
+    let against = |c: Option<Vec<(Real, Real)>>| match c {
         Some(c) => {
             let kt = c.last().map_or(kt_stop, |l| l.0.min(kt_stop));
             let ours = d_at(&rows, kt).map(|x| x.0);
@@ -258,6 +265,8 @@ fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
         }
         None => (None, None, None),
     };
+    let (kt_ref, d_at_ref, d_ref) = against(rp1998(s.physics.ca));
+    let (kt_p95, d_at_p95, d_p95) = against(reference::pozrikidis1995(s.physics.ca));
     Ok(BiasRun {
         label: m.label.clone(),
         radius: s.capsule.radius,
@@ -274,6 +283,9 @@ fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
         kt_ref,
         d_at_ref,
         d_ref,
+        kt_p95,
+        d_at_p95,
+        d_p95,
         k_tau_s: f("/response_fit/k_tau"),
         k_tau_r: f("/recovery_fit/k_tau"),
         cell_updates: f("/cost/cell_updates").unwrap_or(Real::NAN),
@@ -546,7 +558,7 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     let _ = writeln!(md, "## Against R&P 1998 and the small-deformation limit\n");
     let _ = writeln!(
         md,
-        "| a | level | Ca | correction | kt | D | R&P | D − R&P | θ at stop (rad) |\n|---|---|---|---|---|---|---|---|---|"
+        "| a | level | Ca | correction | kt | D | R&P 1998 | D − R&P | kt (P95) | D | Pozrikidis 1995 | D − P95 | θ at stop (rad) |\n|---|---|---|---|---|---|---|---|---|---|---|---|---|"
     );
     let mut rows: Vec<&BiasRun> = s
         .runs
@@ -562,9 +574,10 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     });
     for r in &rows {
         let diff = r.d_at_ref.zip(r.d_ref).map(|(a, b)| a - b);
+        let diff95 = r.d_at_p95.zip(r.d_p95).map(|(a, b)| a - b);
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {} | {} | {} | {} | {:.4} |",
+            "| {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {} | {:.4} |",
             r.radius,
             r.mesh_level,
             r.ca,
@@ -573,6 +586,10 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
             fmt_opt(r.d_at_ref.or(Some(r.d_stop)), 4),
             fmt_opt(r.d_ref, 4),
             diff.map_or("–".into(), |d| format!("{d:+.4}")),
+            fmt_opt(r.kt_p95, 2),
+            fmt_opt(r.d_at_p95, 4),
+            fmt_opt(r.d_p95, 4),
+            diff95.map_or("–".into(), |d| format!("{d:+.4}")),
             r.theta_stop
         );
     }

@@ -35,6 +35,24 @@ const CURVES: &[(&str, f64, f64, &str)] = &[
     ),
 ];
 
+/// Pozrikidis 1995 (J. Fluid Mech. 297), neo-Hookean-type membrane, V = 1: short records (to
+/// kt ≈ 0.4–2), a second boundary-integral reference beside R&P 1998. (Ca, CSV text).
+const POZRIKIDIS_1995: &[(f64, &str)] = &[
+    (0.0125, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.0125.csv")),
+    (0.025, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.025.csv")),
+    (0.05, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.05.csv")),
+    (0.1, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.1.csv")),
+    (0.2, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.2.csv")),
+];
+
+/// Pozrikidis 1995's D(kt) at capillary number `ca`, if digitised.
+pub fn pozrikidis1995(ca: f64) -> Option<Vec<(f64, f64)>> {
+    POZRIKIDIS_1995
+        .iter()
+        .find(|(c, _)| (c - ca).abs() < 1e-12)
+        .map(|(_, text)| parse(text))
+}
+
 /// Parses `kt,D` rows, skipping `#` comments and the header.
 pub fn parse(text: &str) -> Vec<(f64, f64)> {
     text.lines()
@@ -67,5 +85,8 @@ mod tests {
         let (name, c) = super::matching(0.05, 1.0, 0.0, 0.0).unwrap();
         assert!(name.contains("Pozrikidis") && c.len() > 20);
         assert!(super::matching(0.05, 5.0, 0.0, 0.0).is_none());
+        for ca in [0.0125, 0.025, 0.05, 0.1, 0.2] {
+            assert!(super::pozrikidis1995(ca).is_some_and(|c| c.len() > 10));
+        }
     }
 }
