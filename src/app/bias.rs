@@ -169,6 +169,24 @@ fn scene(a: Real, ca: Real, level: u32, shear: Real, recovery: Real, corr: &str)
 
 const CORRECTIONS: [&str; 2] = ["none", "hydrodynamic"];
 
+/// The capillary ladder at the budget radius, from the largest Ca down (Ca = 0.05 with the
+/// recovery: it is the radius ladder's run).
+fn capillary(p: &Plan, correction: &str) -> Vec<(String, toml::Table)> {
+    p.capillary
+        .iter()
+        .rev()
+        .map(|&ca| {
+            let rec = if ca == 0.05 && p.radii.contains(&p.budget_radius) {
+                p.recovery_kt
+            } else {
+                0.0
+            };
+            let t = scene(p.budget_radius, ca, p.level, p.shear_kt, rec, correction);
+            (format!("a={} Ca={ca} {correction}", p.budget_radius), t)
+        })
+        .collect()
+}
+
 /// (label, scene) of every run, without duplicates.
 fn members(p: &Plan) -> Result<Vec<Member>, String> {
     use toml::Value::{Array, Float as F, Integer as I, String as S};
@@ -183,24 +201,16 @@ fn members(p: &Plan) -> Result<Vec<Member>, String> {
         let t = scene(a, 0.05, p.level, p.shear_kt, 0.0, "hydrodynamic");
         add(format!("a={a} Ca=0.05 hydrodynamic"), t);
     }
-    // Then the corrected radius ladder, the paper's, and the capillary ladder from the largest
-    // Ca down (the corrected first): the order in which the answers matter.
+    // Then the corrected radius ladder, the paper's, the corrected capillary ladder from the
+    // largest Ca down, the budget's knobs: the order in which the answers matter.
     for c in ["hydrodynamic", "none"] {
         for &a in &p.radii {
             let t = scene(a, 0.05, p.level, p.shear_kt, p.recovery_kt, c);
             add(format!("a={a} Ca=0.05 {c}"), t);
         }
     }
-    for c in ["hydrodynamic", "none"] {
-        for &ca in p.capillary.iter().rev() {
-            let rec = if ca == 0.05 && p.radii.contains(&p.budget_radius) {
-                p.recovery_kt
-            } else {
-                0.0
-            };
-            let t = scene(p.budget_radius, ca, p.level, p.shear_kt, rec, c);
-            add(format!("a={} Ca={ca} {c}", p.budget_radius), t);
-        }
+    for (l, t) in capillary(p, "hydrodynamic") {
+        add(l, t);
     }
     let arr = |x: [Real; 3]| Array(x.iter().map(|&v| F(v)).collect());
     let knobs: Vec<(&str, &str, toml::Value)> = vec![
@@ -215,6 +225,10 @@ fn members(p: &Plan) -> Result<Vec<Member>, String> {
         let mut t = scene(p.budget_radius, 0.05, p.level, p.shear_kt, 0.0, "hydrodynamic");
         ensemble::set_path(&mut t, key, val).map_err(|e| e.to_string())?;
         add(format!("a={} Ca=0.05 hydrodynamic {name}", p.budget_radius), t);
+    }
+    // The paper's method over the capillary ladder last: the comparison, not the budget.
+    for (l, t) in capillary(p, "none") {
+        add(l, t);
     }
     v.into_iter()
         .map(|(l, t)| ensemble::member(l, &t).map_err(|e| e.to_string()))
