@@ -19,7 +19,10 @@ use std::f64::consts::PI;
 #[test]
 fn small_deformation_limit() {
     let ca = 0.0125;
-    let toml = format!("[capsule]\nradius = 6.0\nmesh_level = 3\n[physics]\nCa = {ca}\n[protocol]\nshear_kt = 3.0\nrecovery_kt = 0.0\n[numerics]\ntau = 1.5\n");
+    // With the radius correction (the paper's method over-predicts D/Ca by 14 % here: 7.10 at
+    // a = 6, τ = 1.5); τ = 2 takes two thirds of the steps (D moves by ≤ 1e-3 relative between
+    // τ = 1.5 and 2 in `reports/bias/`).
+    let toml = format!("[capsule]\nradius = 6.0\nmesh_level = 3\n[physics]\nCa = {ca}\n[protocol]\nshear_kt = 3.0\nrecovery_kt = 0.0\n[numerics]\ntau = 2.0\nradius_correction = \"hydrodynamic\"\n");
     let (_, samples) = run_scene(&toml, 0.05);
     let last = samples.last().unwrap();
     let ratio = last.d_xy / ca;
@@ -29,15 +32,17 @@ fn small_deformation_limit() {
     );
     Plot::new("Small deformation, Ca = 0.0125", "kt", "D / Ca")
         .with(Series::line(
-            "this code (a = 6)",
+            "this code (a = 6, 1280 triangles, tau = 2, radius correction)",
             samples.iter().map(|s| (s.kt, s.d_xy / ca)).collect(),
         ))
         .with(Series::line("25/4", vec![(0.0, 6.25), (3.0, 6.25)]))
         .write_svg(&out_dir("capsule_protocol").join("small_deformation.svg"))
         .unwrap();
-    // Measured at a = 6: D/Ca = 7.10, 14 % above 25/4 (the kernel-width bias of the elastic
-    // case, largest at small Ca); bound: within 20 % and above.
-    assert!(ratio > 6.25 && ratio < 6.25 * 1.2, "D/Ca = {ratio}");
+    // Measured with the correction: D/Ca = 6.62 at a = 6 (+5.9 %; the paper's method 7.10,
+    // +13.6 %), 6.42 at a = 8 (+2.7 %, `reports/bias/`; 6.32 at Ca = 0.025 there, so D/Ca
+    // extrapolated linearly to Ca → 0 is 6.52, +4.3 %: the budget's residual). Bound: within
+    // 8 % of 25/4 at this a = 6 (it was a 20 % band on the paper's method).
+    assert!((ratio / 6.25 - 1.0).abs() < SMALL_DEF_BOUND, "D/Ca = {ratio}");
     // θ below π/4 (measured 0.221 π).
     assert!(
         last.theta < PI / 4.0 && last.theta > 0.2 * PI,
@@ -49,6 +54,9 @@ fn small_deformation_limit() {
         serde_json::json!({"D_over_Ca": sig(ratio, 3), "theta_over_pi": sig(last.theta / PI, 3)})
     );
 }
+
+/// See `small_deformation_limit`.
+const SMALL_DEF_BOUND: f64 = 0.08;
 
 #[test]
 fn recovery_in_both_start_stop_modes() {

@@ -44,7 +44,7 @@ const BASE: [(&str, &str, &str); 25] = [
     ("numerics", "viscosity_rebuild", "0.0"),
     ("numerics", "precision", "\"f64\""),
     ("numerics", "stream", "\"in_place\""),
-    ("numerics", "radius_correction", "\"none\""),
+    ("numerics", "radius_correction", "\"hydrodynamic\""),
     ("domain", "size_radii", "[10.0, 10.0, 8.0]"),
     ("output", "sample_every_kt", "0.01"),
     ("output", "checkpoint_every_kt", "1.0"),
