@@ -18,7 +18,7 @@
 use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4};
 use crate::lbm::{rate_of_viscosity, Lattice};
 use crate::membrane::{Membrane, MembraneError, Mesh};
-use crate::viscosity::{ViscosityField, BAND};
+use crate::viscosity::{BandTracker, ViscosityField, BAND};
 use crate::Real;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -188,6 +188,9 @@ struct ViscosityCoupling {
     /// Node positions at the last rebuild (kept only when `rebuild_tolerance > 0`).
     reference: Option<Vec<Vector3<Real>>>,
     rebuilds: u64,
+    /// The band of the incremental rebuild; `None`: every rebuild recomputes the band from
+    /// all triangles ([`ViscosityField::update`]). Both give the same field.
+    tracker: Option<BandTracker>,
 }
 
 /// Margin of the interpolation/spreading box: the kernel's half support plus one node for
@@ -237,6 +240,7 @@ impl Coupling {
                 rebuild_tolerance: viscosity_rebuild,
                 reference: None,
                 rebuilds: 0,
+                tracker: Some(BandTracker::default()),
             }),
         }
     }
@@ -400,10 +404,13 @@ impl Coupling {
         let o = w.origin_vec();
         v.local.clear();
         v.local.extend(positions.iter().map(|x| x - o));
-        v.field
-            .as_mut()
-            .expect("built above")
-            .update(&v.local, v.mu_c, v.mu_a, &mut v.mu);
+        let field = v.field.as_mut().expect("built above");
+        match &mut v.tracker {
+            Some(t) => {
+                field.update_tracked(t, w.origin, &v.local, positions, v.mu_c, v.mu_a, &mut v.mu)
+            }
+            None => field.update(&v.local, v.mu_c, v.mu_a, &mut v.mu),
+        }
         let mu = &v.mu;
         w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
         v.window = Some(w);
@@ -414,6 +421,24 @@ impl Coupling {
     /// (for a checkpoint).
     pub fn viscosity_reference(&self) -> Option<&[Vector3<Real>]> {
         self.visc.as_ref().and_then(|v| v.reference.as_deref())
+    }
+
+    /// Chooses how the viscosity field is rebuilt: `true` (the default) recomputes the signed
+    /// distance only on the band, from the triangles that can be closest to each node
+    /// ([`BandTracker`]); `false` from every triangle near the membrane each time. The field
+    /// is the same; the equivalence test runs both.
+    pub fn set_incremental_viscosity(&mut self, on: bool) {
+        if let Some(v) = self.visc.as_mut() {
+            v.tracker = on.then(BandTracker::default);
+        }
+    }
+
+    /// Full passes and incremental updates of the band tracker so far ((0, 0) without one).
+    pub fn viscosity_passes(&self) -> (u64, u64) {
+        self.visc
+            .as_ref()
+            .and_then(|v| v.tracker.as_ref())
+            .map_or((0, 0), |t| (t.full, t.incremental))
     }
 
     /// Viscosity rebuilds so far (0 when V = 1).

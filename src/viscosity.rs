@@ -178,19 +178,14 @@ impl ViscosityField {
                                     if dist[n].is_infinite() {
                                         touched.push(n as u32);
                                     }
-                                    let pn = match feature {
-                                        Feature::Face => face_normal[t],
-                                        Feature::Vertex(v) => vertex_normal[tri[v] as usize],
-                                        Feature::Edge(e) => {
-                                            let nb = neighbours[t][e];
-                                            let other = if nb == NO_NEIGHBOUR {
-                                                Vector3::zeros()
-                                            } else {
-                                                face_normal[nb as usize]
-                                            };
-                                            face_normal[t] + other
-                                        }
-                                    };
+                                    let pn = pseudo_normal(
+                                        t,
+                                        feature,
+                                        tri,
+                                        neighbours,
+                                        face_normal,
+                                        vertex_normal,
+                                    );
                                     dist[n] = if (p - cp).dot(&pn) >= 0.0 { d } else { -d };
                                 }
                             }
@@ -219,6 +214,12 @@ impl ViscosityField {
     ) {
         assert_eq!(out.len(), self.grid.len());
         self.update_distance(positions);
+        self.fill(mu_c, mu_a, out);
+    }
+
+    /// Eq. 2.10 at every node from the signed distance of the last update (the row walk of
+    /// [`ViscosityField::update`]).
+    fn fill(&self, mu_c: Real, mu_a: Real, out: &mut [Real]) {
         let g = self.grid;
         let side = |inside: bool| if inside { mu_c } else { mu_a };
         out.par_chunks_mut(g.nx)
@@ -245,6 +246,305 @@ impl ViscosityField {
             });
     }
 
+    /// The same field as [`ViscosityField::update`] (bit for bit: see [`BandTracker`]), with
+    /// the exact signed distance recomputed only for the nodes of the band and only against
+    /// the triangles that can be closest to each, as `tracker` recorded at its last full pass.
+    /// `positions` are relative to the grid, which sits at `origin` in the unwrapped lattice
+    /// frame of `global` (the same positions in that frame; the grid must not be periodic).
+    #[allow(clippy::too_many_arguments)]
+    pub fn update_tracked(
+        &mut self,
+        tracker: &mut BandTracker,
+        origin: [i64; 3],
+        positions: &[Vector3<Real>],
+        global: &[Vector3<Real>],
+        mu_c: Real,
+        mu_a: Real,
+        out: &mut [Real],
+    ) {
+        assert_eq!(out.len(), self.grid.len());
+        assert!(
+            self.grid.periodic == [false; 3],
+            "the band tracker works on a box"
+        );
+        assert_eq!(positions.len(), global.len());
+        let moved = match &tracker.reference {
+            Some(r) if r.len() == global.len() => global
+                .iter()
+                .zip(r)
+                .map(|(x, x0)| (x - x0).norm_squared())
+                .fold(0.0, Real::max)
+                .sqrt(),
+            _ => Real::INFINITY,
+        };
+        self.pseudo_normals(positions);
+        if moved <= TRACK_MOVE_LIMIT {
+            self.tracked_distance(tracker, origin, positions, moved);
+            tracker.incremental += 1;
+        } else {
+            self.collect_distance(tracker, origin, positions);
+            match &mut tracker.reference {
+                Some(r) if r.len() == global.len() => r.copy_from_slice(global),
+                r => *r = Some(global.to_vec()),
+            }
+            tracker.full += 1;
+        }
+        self.fill(mu_c, mu_a, out);
+    }
+
+    /// The full pass of [`ViscosityField::update_tracked`]: the signed distance of every node
+    /// within [`BAND`] (as [`ViscosityField::update_distance`] gives it), and for every node
+    /// within `BAND + TRACK_BAND_MARGIN` the triangles within `TRACK_CANDIDATE_MARGIN` of its
+    /// closest one, in index order.
+    fn collect_distance(
+        &mut self,
+        tracker: &mut BandTracker,
+        origin: [i64; 3],
+        positions: &[Vector3<Real>],
+    ) {
+        let g = self.grid;
+        let plane = g.nx * g.ny;
+        let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
+        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let balls = &self.balls;
+        // Nodes farther than this from a triangle need neither its distance nor a candidate
+        // list: d ≥ reach > BAND + TRACK_BAND_MARGIN + TRACK_CANDIDATE_MARGIN.
+        let far = BAND + TRACK_BAND_MARGIN + TRACK_CANDIDATE_MARGIN + TRACK_SAFETY;
+        #[allow(clippy::type_complexity)]
+        let per_slab: Vec<(Vec<[i64; 3]>, Vec<u32>, Vec<u32>, Vec<Real>, Vec<u32>)> = self
+            .distance
+            .par_chunks_mut(plane * SLAB)
+            .zip(self.touched.par_iter_mut())
+            .enumerate()
+            .map(|(s, (dist, touched))| {
+                let k_lo = s * SLAB;
+                let k_hi = (k_lo + SLAB).min(g.nz);
+                for &n in touched.iter() {
+                    dist[n as usize] = Real::INFINITY;
+                }
+                touched.clear();
+                // (slab-local node, triangle, distance) of every evaluated pair that may be a
+                // candidate, in triangle order per node.
+                let mut pairs: Vec<(u32, u32, Real)> = Vec::new();
+                for (t, tri) in triangles.iter().enumerate() {
+                    let (c, radius) = balls[t];
+                    let big = radius + far;
+                    let (kmin, kmax) = ((c.z - big).ceil() as i64, (c.z + big).floor() as i64);
+                    if kmax < k_lo as i64 || kmin >= k_hi as i64 {
+                        continue;
+                    }
+                    let x = [
+                        positions[tri[0] as usize],
+                        positions[tri[1] as usize],
+                        positions[tri[2] as usize],
+                    ];
+                    for k in kmin.max(k_lo as i64)..=kmax.min(k_hi as i64 - 1) {
+                        let rk2 = big * big - (k as Real - c.z).powi(2);
+                        if rk2 < 0.0 {
+                            continue;
+                        }
+                        let rk = rk2.sqrt();
+                        let j0 = ((c.y - rk).ceil() as i64).max(0);
+                        let j1 = ((c.y + rk).floor() as i64).min(g.ny as i64 - 1);
+                        for j in j0..=j1 {
+                            let ri2 = rk2 - (j as Real - c.y).powi(2);
+                            if ri2 < 0.0 {
+                                continue;
+                            }
+                            let ri = ri2.sqrt();
+                            let i0 = ((c.x - ri).ceil() as i64).max(0);
+                            let i1 = ((c.x + ri).floor() as i64).min(g.nx as i64 - 1);
+                            let row = g.index(0, j as usize, k as usize) - k_lo * plane;
+                            for i in i0..=i1 {
+                                let n = row + i as usize;
+                                let p = Vector3::new(i as Real, j as Real, k as Real);
+                                let best = dist[n].abs();
+                                // A triangle whose bounding sphere is farther than the best
+                                // distance plus the candidate margin can be neither (the
+                                // safety term covers the rounding of both sides).
+                                let reach =
+                                    radius + (best + TRACK_CANDIDATE_MARGIN).min(far) + TRACK_SAFETY;
+                                if (p - c).norm_squared() >= reach * reach {
+                                    continue;
+                                }
+                                let (cp, feature) = closest_point(&p, &x);
+                                let d = (p - cp).norm();
+                                if d < best + TRACK_CANDIDATE_MARGIN {
+                                    pairs.push((n as u32, t as u32, d));
+                                }
+                                if d < best {
+                                    if best.is_infinite() {
+                                        touched.push(n as u32);
+                                    }
+                                    let pn = pseudo_normal(
+                                        t,
+                                        feature,
+                                        tri,
+                                        neighbours,
+                                        face_normal,
+                                        vertex_normal,
+                                    );
+                                    dist[n] = if (p - cp).dot(&pn) >= 0.0 { d } else { -d };
+                                }
+                            }
+                        }
+                    }
+                }
+                // Stable: each node's pairs stay in triangle order.
+                pairs.sort_by_key(|q| q.0);
+                let (mut nodes, mut start, mut cands, mut cdist, mut winners) =
+                    (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                for group in pairs.chunk_by(|a, b| a.0 == b.0) {
+                    let n = group[0].0 as usize;
+                    let best = dist[n].abs();
+                    if best >= BAND + TRACK_BAND_MARGIN {
+                        continue;
+                    }
+                    let gn = n + k_lo * plane;
+                    let (i, j, k) = (gn % g.nx, (gn / g.nx) % g.ny, gn / plane);
+                    nodes.push([
+                        origin[0] + i as i64,
+                        origin[1] + j as i64,
+                        origin[2] + k as i64,
+                    ]);
+                    start.push(cands.len() as u32);
+                    let kept = group.iter().filter(|q| q.2 < best + TRACK_CANDIDATE_MARGIN);
+                    // Where to start the next update: the first candidate at the best distance
+                    // (the one that set it).
+                    let win = kept.clone().position(|q| q.2 == best).unwrap_or(0);
+                    winners.push(win as u32);
+                    cands.extend(kept.clone().map(|q| q.1));
+                    cdist.extend(kept.map(|q| q.2));
+                }
+                for &n in touched.iter() {
+                    if dist[n as usize].abs() >= BAND {
+                        dist[n as usize] = Real::INFINITY;
+                    }
+                }
+                (nodes, start, cands, cdist, winners)
+            })
+            .collect();
+        tracker.nodes.clear();
+        tracker.start.clear();
+        tracker.candidates.clear();
+        tracker.winner.clear();
+        tracker.candidate_distance.clear();
+        for (nodes, start, cands, cdist, winners) in per_slab {
+            tracker.winner.extend(winners);
+            tracker.candidate_distance.extend(cdist);
+            let base = tracker.candidates.len() as u32;
+            tracker.nodes.extend(nodes);
+            tracker.start.extend(start.iter().map(|s| s + base));
+            tracker.candidates.extend(cands);
+        }
+        tracker.start.push(tracker.candidates.len() as u32);
+    }
+
+    /// The incremental pass of [`ViscosityField::update_tracked`]: each tracked node's
+    /// distance from its candidates only.
+    fn tracked_distance(
+        &mut self,
+        tracker: &mut BandTracker,
+        origin: [i64; 3],
+        positions: &[Vector3<Real>],
+        moved: Real,
+    ) {
+        let g = self.grid;
+        let plane = g.nx * g.ny;
+        for (s, touched) in self.touched.iter_mut().enumerate() {
+            let dist = &mut self.distance[s * plane * SLAB..];
+            for &n in touched.iter() {
+                dist[n as usize] = Real::INFINITY;
+            }
+            touched.clear();
+        }
+        let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
+        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let BandTracker {
+            nodes,
+            start,
+            candidates,
+            candidate_distance,
+            winner,
+            values,
+            ..
+        } = tracker;
+        values.resize(nodes.len(), (Real::INFINITY, 0));
+        values
+            .par_iter_mut()
+            .with_min_len(256)
+            .enumerate()
+            .for_each(|(m, out)| {
+                let q = nodes[m];
+                let p = Vector3::new(
+                    (q[0] - origin[0]) as Real,
+                    (q[1] - origin[1]) as Real,
+                    (q[2] - origin[2]) as Real,
+                );
+                let range = start[m] as usize..start[m + 1] as usize;
+                let (cands, was) = (&candidates[range.clone()], &candidate_distance[range]);
+                // The last winner first, so that the bounding-sphere test below skips most of
+                // the others; then the rest in index order, a tie going to the lower index:
+                // the minimum and the triangle that gives it are those of the index-order scan.
+                let first = winner[m] as usize;
+                let eval = |t: usize| {
+                    let tri = &triangles[t];
+                    let x = [
+                        positions[tri[0] as usize],
+                        positions[tri[1] as usize],
+                        positions[tri[2] as usize],
+                    ];
+                    let (cp, feature) = closest_point(&p, &x);
+                    (cp, feature, (p - cp).norm())
+                };
+                let (mut cp, mut feature, mut best) = eval(cands[first] as usize);
+                let mut best_k = first;
+                for (k, &t) in cands.iter().enumerate() {
+                    if k == first {
+                        continue;
+                    }
+                    // A triangle's distance has changed by at most `moved` since the full pass:
+                    // one that was farther than the best distance by more than that (plus the
+                    // round-off slack) can be neither closer nor tie.
+                    if was[k] - moved - TRACK_SAFETY > best {
+                        continue;
+                    }
+                    let (q, f, d) = eval(t as usize);
+                    if d < best || (d == best && k < best_k) {
+                        (cp, feature, best, best_k) = (q, f, d, k);
+                    }
+                }
+                let t = cands[best_k] as usize;
+                let pn = pseudo_normal(
+                    t,
+                    feature,
+                    &triangles[t],
+                    neighbours,
+                    face_normal,
+                    vertex_normal,
+                );
+                *out = (if (p - cp).dot(&pn) >= 0.0 { best } else { -best }, best_k as u32);
+            });
+        for (w, v) in winner.iter_mut().zip(values.iter()) {
+            *w = v.1;
+        }
+        for (q, &(v, _)) in nodes.iter().zip(values.iter()) {
+            if !(v.abs() < BAND) {
+                continue;
+            }
+            let l = [q[0] - origin[0], q[1] - origin[1], q[2] - origin[2]];
+            // A band node lies within BAND of the membrane, so inside its box.
+            let (Some(i), Some(j), Some(k)) = (g.wrap(0, l[0]), g.wrap(1, l[1]), g.wrap(2, l[2]))
+            else {
+                continue;
+            };
+            let slab = k / SLAB;
+            let n = g.index(i, j, k);
+            self.distance[n] = v;
+            self.touched[slab].push((n - slab * plane * SLAB) as u32);
+        }
+    }
+
     fn pseudo_normals(&mut self, positions: &[Vector3<Real>]) {
         self.vertex_normal.fill(Vector3::zeros());
         for (t, tri) in self.triangles.iter().enumerate() {
@@ -269,6 +569,91 @@ impl ViscosityField {
                 let angle = a.angle(&b);
                 self.vertex_normal[tri[c] as usize] += angle * n;
             }
+        }
+    }
+}
+
+/// Candidate margin of the band tracker: the triangles within this of a node's closest one
+/// at the last full pass are the only ones that can be closest until the membrane has moved
+/// half of it (lattice units).
+pub const TRACK_CANDIDATE_MARGIN: Real = 0.2;
+/// Band margin of the band tracker: the nodes tracked reach this beyond [`BAND`], so no node
+/// can enter the band before the membrane has moved it (lattice units).
+pub const TRACK_BAND_MARGIN: Real = 0.1;
+/// Slack for the round-off of the distances compared against the margins (theirs is
+/// ~1e-15 at these sizes).
+const TRACK_SAFETY: Real = 1e-9;
+/// Largest node displacement since the last full pass for which the tracked candidates are
+/// still certain to hold the closest triangle of every band node: every point of a triangle
+/// moves by at most the largest displacement of its corners, so each triangle's distance
+/// to a node changes by at most that much.
+const TRACK_MOVE_LIMIT: Real = {
+    let a = TRACK_CANDIDATE_MARGIN / 2.0;
+    let b = TRACK_BAND_MARGIN;
+    (if a < b { a } else { b }) - 4.0 * TRACK_SAFETY
+};
+
+/// What [`ViscosityField::update_tracked`] keeps between updates: the nodes within
+/// `BAND + TRACK_BAND_MARGIN` of the membrane at the last full pass (in the unwrapped lattice
+/// frame, so the box may move) and, for each, the triangles whose distance was within
+/// `TRACK_CANDIDATE_MARGIN` of its closest one.
+///
+/// Why the field is the same bit for bit as [`ViscosityField::update`]'s: a node's signed
+/// distance there is the smallest computed closest-point distance over the triangles near
+/// it, the first such triangle in index order giving the sign (strict `<` in index order).
+/// While every membrane node has moved less than `TRACK_MOVE_LIMIT` since the full pass,
+/// every triangle outside a node's candidates is still farther than every candidate by more
+/// than the round-off, and every untracked node is still beyond [`BAND`]; so the minimum over
+/// the candidates, taken in index order with the same closest-point arithmetic in the same
+/// box frame, is the same number with the same sign. Past the limit the next update is a
+/// full pass. (The bounding-sphere test of `update_distance` can, like any floating-point
+/// bound, disagree with the distance it bounds in the last bit; a node where that decided
+/// the closest triangle would differ in the last bit of its distance. The equivalence test
+/// has not met one.)
+#[derive(Clone, Debug, Default)]
+pub struct BandTracker {
+    reference: Option<Vec<Vector3<Real>>>,
+    nodes: Vec<[i64; 3]>,
+    start: Vec<u32>,
+    candidates: Vec<u32>,
+    /// Each candidate's distance at the full pass.
+    candidate_distance: Vec<Real>,
+    /// Per node, the position in its candidates of the closest triangle of the last update.
+    winner: Vec<u32>,
+    values: Vec<(Real, u32)>,
+    /// Full passes and incremental updates so far.
+    pub full: u64,
+    pub incremental: u64,
+}
+
+impl BandTracker {
+    /// Nodes tracked and candidate triangles over them (after the last full pass).
+    pub fn sizes(&self) -> (usize, usize) {
+        (self.nodes.len(), self.candidates.len())
+    }
+}
+
+/// The angle-weighted pseudo-normal of the closest feature of triangle `t`.
+#[inline(always)]
+fn pseudo_normal(
+    t: usize,
+    feature: Feature,
+    tri: &[u32; 3],
+    neighbours: &[[u32; 3]],
+    face_normal: &[Vector3<Real>],
+    vertex_normal: &[Vector3<Real>],
+) -> Vector3<Real> {
+    match feature {
+        Feature::Face => face_normal[t],
+        Feature::Vertex(v) => vertex_normal[tri[v] as usize],
+        Feature::Edge(e) => {
+            let nb = neighbours[t][e];
+            let other = if nb == NO_NEIGHBOUR {
+                Vector3::zeros()
+            } else {
+                face_normal[nb as usize]
+            };
+            face_normal[t] + other
         }
     }
 }
@@ -337,6 +722,75 @@ mod tests {
         assert!((heaviside(0.0) - 0.5).abs() < 1e-15);
         assert!((heaviside(2.0) - 1.0).abs() < 1e-15);
         assert_eq!(viscosity(5.0, 1.0, -10.0), 5.0);
+    }
+
+    /// The band tracker against the full rebuild: a sphere stretched along a turning axis,
+    /// carried across node planes (so the box moves and changes size) and jittered node by
+    /// node, 120 updates at node speeds of the shear runs (~0.02 per step, so about one full
+    /// pass in five). Claim: the same signed distance and the same viscosity at every node
+    /// of every update, bit for bit.
+    #[test]
+    fn band_tracker_equals_full_rebuild() {
+        let mesh = Mesh::icosphere(3, 5.0).unwrap();
+        let (mu_c, mu_a) = (5.0 / 3.0, 1.0 / 3.0);
+        let mut tracker = BandTracker::default();
+        let mut fields: Option<(ViscosityField, ViscosityField)> = None;
+        let mut compared = 0usize;
+        for step in 0..120u32 {
+            let s = step as Real;
+            let (ang, stretch) = (0.004 * s, 1.0 + 0.0015 * s);
+            let axis = Vector3::new(ang.cos(), ang.sin(), 0.0);
+            let global: Vec<Vector3<Real>> = mesh
+                .vertices
+                .iter()
+                .enumerate()
+                .map(|(v, x)| {
+                    let along = x.dot(&axis);
+                    let y = x + (stretch - 1.0) * along * axis - 0.5 * (stretch - 1.0) * (x - along * axis);
+                    let h = ((v as Real) * 12.9898 + s * 78.233).sin() * 43758.5453;
+                    let jitter = 0.004 * (h - h.floor() - 0.5);
+                    y + Vector3::new(20.3 + 0.013 * s + jitter, 19.7 - 0.007 * s, 21.1 + 0.011 * s)
+                })
+                .collect();
+            let (mut lo, mut hi) = ([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]);
+            for p in &global {
+                for d in 0..3 {
+                    lo[d] = lo[d].min(p[d]);
+                    hi[d] = hi[d].max(p[d]);
+                }
+            }
+            let origin: [i64; 3] = std::array::from_fn(|d| (lo[d] - BAND - 2.0).floor() as i64);
+            let size: [usize; 3] =
+                std::array::from_fn(|d| ((hi[d] + BAND + 2.0).ceil() as i64 - origin[d] + 1) as usize);
+            let g = Grid::new(size[0], size[1], size[2], [false; 3]);
+            if fields.as_ref().map(|f| *f.0.grid()) != Some(g) {
+                fields = Some((ViscosityField::new(g, &mesh), ViscosityField::new(g, &mesh)));
+            }
+            let (full, band) = fields.as_mut().unwrap();
+            let o = Vector3::new(origin[0] as Real, origin[1] as Real, origin[2] as Real);
+            let local: Vec<Vector3<Real>> = global.iter().map(|x| x - o).collect();
+            let (mut a, mut b) = (vec![0.0; g.len()], vec![0.0; g.len()]);
+            full.update(&local, mu_c, mu_a, &mut a);
+            band.update_tracked(&mut tracker, origin, &local, &global, mu_c, mu_a, &mut b);
+            for n in 0..g.len() {
+                assert_eq!(
+                    full.distance()[n].to_bits(),
+                    band.distance()[n].to_bits(),
+                    "distance, update {step}, node {n}: {} vs {}",
+                    full.distance()[n],
+                    band.distance()[n]
+                );
+                assert_eq!(a[n].to_bits(), b[n].to_bits(), "viscosity, update {step}, node {n}");
+            }
+            compared += full.distance().iter().filter(|d| d.is_finite()).count();
+        }
+        assert!(
+            tracker.full >= 10 && tracker.incremental >= 60,
+            "full {} incremental {}",
+            tracker.full,
+            tracker.incremental
+        );
+        assert!(compared > 100_000);
     }
 
     #[test]

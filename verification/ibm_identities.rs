@@ -17,7 +17,10 @@
 //!   (0.0142 at this resolution): the bound on the distance error is s and on μ it is
 //!   (μ_c − μ_a) s max|H′| = (μ_c − μ_a) s/2 (measured 0.0141 and 0.00698, i.e. at the bound:
 //!   the sag is attained near face centroids). The sphere is placed once inside and once across
-//!   the periodic x face (minimum-image analytic distance).
+//!   the periodic x face (minimum-image analytic distance);
+//! - the band rebuild of the viscosity field (`viscosity::BandTracker`, the default) gives the
+//!   full rebuild's field bit for bit, step after step of a deforming V = 5 capsule, and the
+//!   same final state (exact: no tolerance).
 
 use crate::common::{out_dir, sig};
 use capsule_lbm::ibm::{for_each_weight, interpolate, spread, Cosine4, DeltaKernel, Grid, Peskin4};
@@ -339,4 +342,45 @@ fn viscosity_field_moves_by_at_most_the_largest_node_displacement() {
         // The bound is reached within a factor 3: the nodes move in random directions.
         assert!(worst_d > moved / 3.0, "{worst_d} much below {moved}");
     }
+}
+
+/// The band rebuild of the viscosity field (the default: `viscosity::BandTracker`, the
+/// signed distance recomputed each step only on the band and only from the triangles that
+/// can be closest to each node) against the full rebuild (every triangle near the membrane
+/// each step), in a coupled run: a V = 5 capsule at a = 4 (1280 triangles) sheared from rest
+/// for 600 steps, so the membrane moves and deforms and the tracker makes several full
+/// passes and hundreds of incremental updates. Claim: the lattice's rate field after every
+/// step and the final populations and membrane are the same bit for bit (no tolerance: the
+/// two compute the same minimum with the same arithmetic; `BandTracker` gives the argument).
+#[test]
+fn viscosity_band_rebuild_equals_full_rebuild_in_a_run() {
+    use capsule_lbm::scene::Scene;
+    use capsule_lbm::sim::Simulation;
+    let text = "[capsule]\nradius = 4.0\nmesh_level = 3\n[physics]\nCa = 0.1\nV = 5.0\n";
+    let scene = Scene::from_toml(text).unwrap();
+    let (mut band, mut full) = (
+        Simulation::new(&scene).unwrap(),
+        Simulation::new(&scene).unwrap(),
+    );
+    full.parts_mut().2.set_incremental_viscosity(false);
+    for step in 0..600 {
+        band.advance().unwrap();
+        full.advance().unwrap();
+        let (a, b) = (
+            band.lattice().s_nu_field().unwrap(),
+            full.lattice().s_nu_field().unwrap(),
+        );
+        if let Some(c) = (0..a.len()).find(|&c| a[c].to_bits() != b[c].to_bits()) {
+            panic!("step {step}, cell {c}: rate {} vs {}", a[c], b[c]);
+        }
+    }
+    let (passes, none) = (
+        band.parts_mut().2.viscosity_passes(),
+        full.parts_mut().2.viscosity_passes(),
+    );
+    eprintln!("band tracker: {} full passes, {} incremental updates", passes.0, passes.1);
+    assert!(passes.0 >= 2 && passes.1 >= 400, "{passes:?}");
+    assert_eq!(none, (0, 0));
+    assert!(band.lattice().populations() == full.lattice().populations());
+    assert!(band.capsule().positions == full.capsule().positions);
 }
