@@ -102,10 +102,15 @@ impl Window {
             for j in 0..self.size[1] {
                 let y = (self.origin[1] + j as i64).rem_euclid(dims[1] as i64) as usize;
                 let row = dims[0] * (y + dims[1] * z);
-                for i in 0..self.size[0] {
-                    let x = (self.origin[0] + i as i64).rem_euclid(dims[0] as i64) as usize;
+                // The row wraps by comparison, not division (the box is at most nx wide).
+                let mut x = self.origin[0].rem_euclid(dims[0] as i64) as usize;
+                for _ in 0..self.size[0] {
                     f(o, row + x);
                     o += 1;
+                    x += 1;
+                    if x == dims[0] {
+                        x = 0;
+                    }
                 }
             }
         }
@@ -204,6 +209,8 @@ pub struct Coupling {
     dims: [usize; 3],
     local: Vec<Vector3<Real>>,
     u_box: [Vec<Real>; 3],
+    /// The box nodes in the kernel's support of some membrane node (scratch).
+    support: Vec<bool>,
     f_box: [Vec<Real>; 3],
     /// Where the lattice's force field is non-zero (the box of the last spreading).
     force_window: Option<Window>,
@@ -226,6 +233,7 @@ impl Coupling {
             dims,
             local: vec![Vector3::zeros(); n],
             u_box: Default::default(),
+            support: Vec::new(),
             f_box: Default::default(),
             force_window: None,
             visc: viscosity.map(|(mu_c, mu_a)| ViscosityCoupling {
@@ -281,15 +289,26 @@ impl Coupling {
         for c in self.u_box.iter_mut() {
             c.resize(w.len(), 0.0);
         }
-        {
-            let [ux, uy, uz] = &mut self.u_box;
-            lattice.velocity_box(w.origin, w.size, [ux, uy, uz]);
-        }
         let o = w.origin_vec();
         for (l, x) in self.local.iter_mut().zip(&capsule.positions) {
             *l = x - o;
         }
         let g = w.grid();
+        // The velocity is formed only where the kernel reads it.
+        self.support.clear();
+        self.support.resize(w.len(), false);
+        match self.kernel {
+            KernelChoice::Cosine => {
+                ibm::mark_support::<Cosine4>(&g, &self.local, &mut self.support)
+            }
+            KernelChoice::Peskin4 => {
+                ibm::mark_support::<Peskin4>(&g, &self.local, &mut self.support)
+            }
+        }
+        {
+            let [ux, uy, uz] = &mut self.u_box;
+            lattice.velocity_box_masked(w.origin, w.size, &self.support, [ux, uy, uz]);
+        }
         let u = [&self.u_box[0][..], &self.u_box[1][..], &self.u_box[2][..]];
         match self.kernel {
             KernelChoice::Cosine => {
@@ -414,6 +433,11 @@ impl Coupling {
         let mu = &v.mu;
         w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
         v.window = Some(w);
+        // Outside the box every node holds the outer rate: when that is the lattice's uniform
+        // rate bit for bit, the sweep need not read the field on the rows the box misses.
+        if v.s_outer.to_bits() == lattice.s_nu().to_bits() {
+            lattice.set_s_nu_rows(|y, z| w.covers_row(y, z, dims));
+        }
         Ok(())
     }
 

@@ -362,8 +362,9 @@ impl ViscosityField {
                                 // A triangle whose bounding sphere is farther than the best
                                 // distance plus the candidate margin can be neither (the
                                 // safety term covers the rounding of both sides).
-                                let reach =
-                                    radius + (best + TRACK_CANDIDATE_MARGIN).min(far) + TRACK_SAFETY;
+                                let reach = radius
+                                    + (best + TRACK_CANDIDATE_MARGIN).min(far)
+                                    + TRACK_SAFETY;
                                 if (p - c).norm_squared() >= reach * reach {
                                     continue;
                                 }
@@ -523,7 +524,14 @@ impl ViscosityField {
                     face_normal,
                     vertex_normal,
                 );
-                *out = (if (p - cp).dot(&pn) >= 0.0 { best } else { -best }, best_k as u32);
+                *out = (
+                    if (p - cp).dot(&pn) >= 0.0 {
+                        best
+                    } else {
+                        -best
+                    },
+                    best_k as u32,
+                );
             });
         for (w, v) in winner.iter_mut().zip(values.iter()) {
             *w = v.1;
@@ -746,10 +754,15 @@ mod tests {
                 .enumerate()
                 .map(|(v, x)| {
                     let along = x.dot(&axis);
-                    let y = x + (stretch - 1.0) * along * axis - 0.5 * (stretch - 1.0) * (x - along * axis);
+                    let y = x + (stretch - 1.0) * along * axis
+                        - 0.5 * (stretch - 1.0) * (x - along * axis);
                     let h = ((v as Real) * 12.9898 + s * 78.233).sin() * 43758.5453;
                     let jitter = 0.004 * (h - h.floor() - 0.5);
-                    y + Vector3::new(20.3 + 0.013 * s + jitter, 19.7 - 0.007 * s, 21.1 + 0.011 * s)
+                    y + Vector3::new(
+                        20.3 + 0.013 * s + jitter,
+                        19.7 - 0.007 * s,
+                        21.1 + 0.011 * s,
+                    )
                 })
                 .collect();
             let (mut lo, mut hi) = ([Real::INFINITY; 3], [Real::NEG_INFINITY; 3]);
@@ -760,8 +773,9 @@ mod tests {
                 }
             }
             let origin: [i64; 3] = std::array::from_fn(|d| (lo[d] - BAND - 2.0).floor() as i64);
-            let size: [usize; 3] =
-                std::array::from_fn(|d| ((hi[d] + BAND + 2.0).ceil() as i64 - origin[d] + 1) as usize);
+            let size: [usize; 3] = std::array::from_fn(|d| {
+                ((hi[d] + BAND + 2.0).ceil() as i64 - origin[d] + 1) as usize
+            });
             let g = Grid::new(size[0], size[1], size[2], [false; 3]);
             if fields.as_ref().map(|f| *f.0.grid()) != Some(g) {
                 fields = Some((ViscosityField::new(g, &mesh), ViscosityField::new(g, &mesh)));
@@ -780,7 +794,11 @@ mod tests {
                     full.distance()[n],
                     band.distance()[n]
                 );
-                assert_eq!(a[n].to_bits(), b[n].to_bits(), "viscosity, update {step}, node {n}");
+                assert_eq!(
+                    a[n].to_bits(),
+                    b[n].to_bits(),
+                    "viscosity, update {step}, node {n}"
+                );
             }
             compared += full.distance().iter().filter(|d| d.is_finite()).count();
         }

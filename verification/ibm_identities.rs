@@ -378,7 +378,10 @@ fn viscosity_band_rebuild_equals_full_rebuild_in_a_run() {
         band.parts_mut().2.viscosity_passes(),
         full.parts_mut().2.viscosity_passes(),
     );
-    eprintln!("band tracker: {} full passes, {} incremental updates", passes.0, passes.1);
+    eprintln!(
+        "band tracker: {} full passes, {} incremental updates",
+        passes.0, passes.1
+    );
     assert!(passes.0 >= 2 && passes.1 >= 400, "{passes:?}");
     assert_eq!(none, (0, 0));
     assert!(band.lattice().populations() == full.lattice().populations());

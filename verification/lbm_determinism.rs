@@ -182,6 +182,20 @@ fn force_free_rows_are_swept_bitwise_like_the_reference() {
                 }
             }
             l.set_force_rows(|y, z| (2..5).contains(&y) && (1..3).contains(&z));
+            // The viscosity coupling likewise marks the rows of its box; elsewhere the rate
+            // field holds the uniform s_nu and is not read.
+            let s = l.s_nu();
+            let field = l.s_nu_field_mut();
+            for z in 0..dims.nz {
+                for y in 0..dims.ny {
+                    if !((3..7).contains(&y) && (2..4).contains(&z)) {
+                        for x in 0..dims.nx {
+                            field[dims.cell(x, y, z)] = s;
+                        }
+                    }
+                }
+            }
+            l.set_s_nu_rows(|y, z| (3..7).contains(&y) && (2..4).contains(&z));
             l
         };
         assert!(

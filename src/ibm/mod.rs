@@ -80,17 +80,50 @@ struct Stencil {
     w: [Real; MAX_SUPPORT],
 }
 
+/// The first node of a point's stencil on one axis: the first with |x − i| < SUPPORT/2.
 #[inline]
-fn stencil<K: DeltaKernel>(grid: &Grid, axis: usize, x: Real) -> Stencil {
-    debug_assert!(K::SUPPORT <= MAX_SUPPORT);
-    // The first node with |x − i| < SUPPORT/2. For an even support this is
-    // floor(x) − SUPPORT/2 + 1, computed from floor(x) so the even kernels' stencils stay
-    // bitwise what they were; an odd support is centred on the nearest node.
-    let base = if K::SUPPORT % 2 == 0 {
+fn stencil_base<K: DeltaKernel>(x: Real) -> i64 {
+    // For an even support this is floor(x) − SUPPORT/2 + 1, computed from floor(x) so the
+    // even kernels' stencils stay bitwise what they were; an odd support is centred on the
+    // nearest node.
+    if K::SUPPORT % 2 == 0 {
         x.floor() as i64 - K::SUPPORT as i64 / 2 + 1
     } else {
         (x - 0.5 * K::SUPPORT as Real).floor() as i64 + 1
-    };
+    }
+}
+
+/// Marks in `mask` (one flag per grid node) every node in the support of any of `points`:
+/// the nodes [`interpolate`] reads, so a velocity field is needed only there.
+pub fn mark_support<K: DeltaKernel>(grid: &Grid, points: &[Vector3<Real>], mask: &mut [bool]) {
+    assert_eq!(mask.len(), grid.len());
+    for x in points {
+        let axis = |a: usize, v: Real| {
+            let base = stencil_base::<K>(v);
+            let mut idx = [usize::MAX; MAX_SUPPORT];
+            for (m, slot) in idx.iter_mut().enumerate().take(K::SUPPORT) {
+                if let Some(i) = grid.wrap(a, base + m as i64) {
+                    *slot = i;
+                }
+            }
+            idx
+        };
+        let (ix, iy, iz) = (axis(0, x.x), axis(1, x.y), axis(2, x.z));
+        for &k in iz.iter().take(K::SUPPORT).filter(|k| **k != usize::MAX) {
+            for &j in iy.iter().take(K::SUPPORT).filter(|j| **j != usize::MAX) {
+                let row = grid.index(0, j, k);
+                for &i in ix.iter().take(K::SUPPORT).filter(|i| **i != usize::MAX) {
+                    mask[row + i] = true;
+                }
+            }
+        }
+    }
+}
+
+#[inline]
+fn stencil<K: DeltaKernel>(grid: &Grid, axis: usize, x: Real) -> Stencil {
+    debug_assert!(K::SUPPORT <= MAX_SUPPORT);
+    let base = stencil_base::<K>(x);
     let mut s = Stencil {
         idx: [usize::MAX; MAX_SUPPORT],
         w: [0.0; MAX_SUPPORT],

@@ -52,6 +52,9 @@ pub struct Lattice {
     /// force-free (bitwise the same result when their force is zero, without reading it).
     force_rows: Vec<bool>,
     s_nu_field: Option<Vec<Real>>,
+    /// Per row: may the row's rate field differ from the uniform s_ν? Rows marked false are
+    /// swept with s_ν (bitwise the same when their field holds s_ν, without reading it).
+    s_nu_rows: Vec<bool>,
     time: u64,
 }
 
@@ -75,6 +78,7 @@ impl Lattice {
             force: None,
             force_rows: vec![true; params.dims.ny * params.dims.nz],
             s_nu_field: None,
+            s_nu_rows: vec![true; params.dims.ny * params.dims.nz],
             time: 0,
         };
         lat.set_equilibrium(|_, _, _| (1.0, [0.0; 3]));
@@ -170,6 +174,15 @@ impl Lattice {
             v
         })
     }
+    /// Marks which rows (y, z) of the rate field may hold a value other than the uniform s_ν;
+    /// the caller promises every other row holds exactly s_ν (the viscosity coupling knows its
+    /// box). Default: all rows.
+    pub fn set_s_nu_rows(&mut self, active: impl Fn(usize, usize) -> bool) {
+        let ny = self.params.dims.ny;
+        for (r, a) in self.s_nu_rows.iter_mut().enumerate() {
+            *a = active(r % ny, r / ny);
+        }
+    }
     pub fn s_nu_field(&self) -> Option<&[Real]> {
         self.s_nu_field.as_deref()
     }
@@ -255,8 +268,25 @@ impl Lattice {
     /// This is what the immersed boundary reads: only the nodes near the membrane.
     pub fn velocity_box(&self, origin: [i64; 3], size: [usize; 3], u: [&mut [Real]; 3]) {
         match &self.storage {
-            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, u),
-            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, u),
+            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
+            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
+        }
+    }
+
+    /// [`Lattice::velocity_box`] on the nodes of the box where `mask` is set only (the
+    /// others get zero): the immersed boundary needs the velocity only in its kernels'
+    /// support, a shell around the membrane.
+    pub fn velocity_box_masked(
+        &self,
+        origin: [i64; 3],
+        size: [usize; 3],
+        mask: &[bool],
+        u: [&mut [Real]; 3],
+    ) {
+        assert_eq!(mask.len(), size[0] * size[1] * size[2]);
+        match &self.storage {
+            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, Some(mask), u),
+            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, Some(mask), u),
         }
     }
 
@@ -265,6 +295,7 @@ impl Lattice {
         f: &[T],
         origin: [i64; 3],
         size: [usize; 3],
+        mask: Option<&[bool]>,
         u: [&mut [Real]; 3],
     ) {
         let d = self.params.dims;
@@ -287,11 +318,24 @@ impl Lattice {
                     continue;
                 };
                 let rs = self.row_sources(y, z);
+                let row = d.cell(0, y, z);
+                // The row wraps by comparison, not division.
+                let mut x = wrap(origin[0], d.nx);
                 for i in 0..size[0] {
-                    let x = wrap(origin[0] + i as i64, d.nx);
-                    let g = self.pre_in(f, &rs, x, d.cell(x, y, z));
+                    if i > 0 {
+                        x += 1;
+                        if x == d.nx {
+                            x = 0;
+                        }
+                    }
+                    if mask.is_some_and(|m| !m[o]) {
+                        (ux[o], uy[o], uz[o]) = (0.0, 0.0, 0.0);
+                        o += 1;
+                        continue;
+                    }
+                    let c = row + x;
+                    let g = self.pre_in(f, &rs, x, c);
                     let (rho, jm) = mrt::density_momentum(&g);
-                    let c = d.cell(x, y, z);
                     let fc = match &self.force {
                         Some(fo) => [fo[0][c], fo[1][c], fo[2][c]],
                         None => [0.0; 3],
@@ -483,6 +527,7 @@ impl Lattice {
             force,
             force_rows,
             s_nu_field,
+            s_nu_rows,
             ..
         } = self;
         let inp = Inputs {
@@ -492,6 +537,7 @@ impl Lattice {
             s_nu: *s_nu,
             stride: *stride,
             force_rows,
+            field_rows: s_nu_rows,
         };
         fn step_in<T: Stored>(
             inp: &Inputs,

@@ -54,6 +54,8 @@ pub(crate) struct Inputs<'a> {
     pub s_nu: Real,
     pub stride: usize,
     pub force_rows: &'a [bool],
+    /// Rows whose rate field may differ from `s_nu` (the others are swept with `s_nu`).
+    pub field_rows: &'a [bool],
 }
 
 #[derive(Clone, Copy)]
@@ -116,6 +118,8 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         // Rows outside the force's support are swept force-free: the same arithmetic on a zero
         // force, so the same bits, without reading the three force arrays.
         let force_on = FORCE && inp.force_rows[r];
+        // Likewise rows whose rate field holds the uniform s_ν are swept with s_ν.
+        let field_on = FIELD && inp.field_rows[r];
         let rs = &row_sources(params, r % dims.ny, r / dims.ny);
         let row0 = r * nx;
         let read_at = |i: usize, x: usize| match pass {
@@ -141,7 +145,7 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
             } else {
                 [0.0; 3]
             };
-            let s = if FIELD { field[c] } else { s_nu };
+            let s = if field_on { field[c] } else { s_nu };
             collide::<Real, GUO>(&mut f, force, s, &rates);
             for (j, v) in f.iter().enumerate() {
                 let k = write_at(j, x);
@@ -160,19 +164,22 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         let wall = rs.corr.iter().any(|c| *c != 0.0);
         let run = |x: usize| {
             let c = row0 + x;
-            match (wall, force_on) {
-                (true, true) => chunk::<T, FORCE, FIELD, GUO, true>(
-                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                ),
-                (false, true) => chunk::<T, FORCE, FIELD, GUO, false>(
-                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                ),
-                (true, false) => chunk::<T, false, FIELD, GUO, true>(
-                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                ),
-                (false, false) => chunk::<T, false, FIELD, GUO, false>(
-                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                ),
+            macro_rules! go {
+                ($force:expr, $field:expr, $wall:expr) => {
+                    chunk::<T, $force, $field, GUO, $wall>(
+                        &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
+                    )
+                };
+            }
+            match (wall, force_on, field_on) {
+                (true, true, true) => go!(FORCE, FIELD, true),
+                (false, true, true) => go!(FORCE, FIELD, false),
+                (true, false, true) => go!(false, FIELD, true),
+                (false, false, true) => go!(false, FIELD, false),
+                (true, true, false) => go!(FORCE, false, true),
+                (false, true, false) => go!(FORCE, false, false),
+                (true, false, false) => go!(false, false, true),
+                (false, false, false) => go!(false, false, false),
             }
         };
         scalar(0);
