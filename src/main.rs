@@ -72,7 +72,8 @@ enum Cmd {
     Check {
         /// Scene file (TOML; see `capsule_lbm::scene` for every key).
         scene: PathBuf,
-        /// Coupled steps timed to estimate the wall time (0: no timing).
+        /// Coupled steps timed to estimate the wall time, in each of three rounds whose fastest
+        /// counts (0: no timing).
         #[arg(long, default_value_t = 10)]
         time_steps: u64,
         /// The speed-accuracy map (`capsule report tradeoff`) for the expected error.

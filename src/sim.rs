@@ -234,6 +234,13 @@ impl Simulation {
         lp.forcing = params.forcing;
         (lp.precision, lp.stream) = scene.numerics.lattice_storage();
         let mut lattice = Lattice::new(lp)?;
+        // The fields the coupling fills, allocated here so that a refused allocation is an
+        // error before the first step (zero force and the uniform rate: the first step's
+        // results are those of fields allocated on first use).
+        lattice.try_force_mut()?;
+        if params.models.viscosity_field {
+            lattice.try_s_nu_field_mut()?;
+        }
         let centre = Vector3::new(
             (units.nx as Real - 1.0) / 2.0,
             (units.ny as Real - 1.0) / 2.0,

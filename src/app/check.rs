@@ -53,7 +53,7 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
     );
     if time_steps > 0 {
         let per = sim
-            .seconds_per_step(1, time_steps.min(steps))
+            .seconds_per_step(3, time_steps.min(steps))
             .map_err(|e| e.to_string())?;
         println!(
             "measured           {:.2} ms per coupled step ({:.1} MLUPS, {} threads): run ~ {:.1} min",

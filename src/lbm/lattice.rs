@@ -73,7 +73,7 @@ impl Lattice {
                 params.dims,
                 params.precision == Precision::F32,
                 params.stream == StreamPattern::TwoArray,
-            ),
+            )?,
             swapped: false,
             force: None,
             force_rows: vec![true; params.dims.ny * params.dims.nz],
@@ -140,10 +140,22 @@ impl Lattice {
     }
 
     /// Turns on the per-cell force field (zero) and returns its components (fx, fy, fz).
+    /// Panics if the allocation is refused: [`Lattice::try_force_mut`] reports it instead.
     pub fn force_mut(&mut self) -> &mut [Vec<Real>; 3] {
-        let n = self.n;
-        self.force
-            .get_or_insert_with(|| [alloc_array(n), alloc_array(n), alloc_array(n)])
+        self.try_force_mut().unwrap_or_else(|e| panic!("{e}"))
+    }
+    /// [`Lattice::force_mut`], with a refused allocation as an error naming the field.
+    pub fn try_force_mut(&mut self) -> Result<&mut [Vec<Real>; 3], LbmError> {
+        if self.force.is_none() {
+            let n = self.n;
+            let what = "force field (one of its three components)";
+            self.force = Some([
+                alloc_array(n, what)?,
+                alloc_array(n, what)?,
+                alloc_array(n, what)?,
+            ]);
+        }
+        Ok(self.force.as_mut().expect("set above"))
     }
     pub fn force(&self) -> Option<&[Vec<Real>; 3]> {
         self.force.as_ref()
@@ -166,13 +178,18 @@ impl Lattice {
 
     /// Turns on the per-cell viscous rate field (filled with the uniform s_ν) and returns it.
     /// Values must lie in (0, 2); [`Lattice::check_rate_field`] verifies that.
+    /// Panics if the allocation is refused: [`Lattice::try_s_nu_field_mut`] reports it.
     pub fn s_nu_field_mut(&mut self) -> &mut Vec<Real> {
-        let (n, s) = (self.n, self.s_nu);
-        self.s_nu_field.get_or_insert_with(|| {
-            let mut v = alloc_array(n);
-            v.iter_mut().for_each(|x| *x = s);
-            v
-        })
+        self.try_s_nu_field_mut().unwrap_or_else(|e| panic!("{e}"))
+    }
+    /// [`Lattice::s_nu_field_mut`], with a refused allocation as an error naming the field.
+    pub fn try_s_nu_field_mut(&mut self) -> Result<&mut Vec<Real>, LbmError> {
+        if self.s_nu_field.is_none() {
+            let mut v = alloc_array(self.n, "viscosity (relaxation-rate) field")?;
+            v.iter_mut().for_each(|x| *x = self.s_nu);
+            self.s_nu_field = Some(v);
+        }
+        Ok(self.s_nu_field.as_mut().expect("set above"))
     }
     /// Marks which rows (y, z) of the rate field may hold a value other than the uniform s_ν;
     /// the caller promises every other row holds exactly s_ν (the viscosity coupling knows its

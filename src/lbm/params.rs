@@ -27,6 +27,10 @@ pub enum LbmError {
         value: String,
         bound: String,
     },
+    /// The allocator refused an array (another process may hold the memory the estimate
+    /// counted on): which array and how large, never an abort.
+    #[error("could not allocate the {what} ({size}): out of memory")]
+    Allocation { what: &'static str, size: String },
 }
 
 pub(crate) fn param_err(

@@ -4,7 +4,7 @@
 
 use super::d3q19::Q;
 use super::lanes::Lanes;
-use super::params::Dims;
+use super::params::{Dims, LbmError};
 use crate::Real;
 
 /// Cells per vector chunk of the stream-collide passes (4 f64 = one AVX2 register; measured
@@ -107,16 +107,16 @@ pub(crate) struct Pops<T> {
 impl<T: Stored> Pops<T> {
     /// `len` values starting `off` values (plus what it takes to reach a 64-byte boundary:
     /// vector loads of a row then never straddle more lines than needed) into the allocation.
-    pub(crate) fn new(len: usize, off: usize) -> Self {
+    pub(crate) fn new(len: usize, off: usize, what: &'static str) -> Result<Self, LbmError> {
         let per_line = 64 / std::mem::size_of::<T>();
-        let data = alloc_array::<T>(len + off + per_line);
+        let data = alloc_array::<T>(len + off + per_line, what)?;
         let mis = (data.as_ptr() as usize % 64) / std::mem::size_of::<T>();
         let align = (per_line - mis) % per_line;
-        Pops {
+        Ok(Pops {
             data,
             off: off + align,
             len,
-        }
+        })
     }
     pub(crate) fn get(&self) -> &[T] {
         &self.data[self.off..self.off + self.len]
@@ -134,22 +134,61 @@ pub(crate) enum Storage {
 }
 
 impl Storage {
-    pub(crate) fn new(d: Dims, f32_storage: bool, two_arrays: bool) -> Storage {
+    pub(crate) fn new(d: Dims, f32_storage: bool, two_arrays: bool) -> Result<Storage, LbmError> {
         let len = Q * population_stride(d);
+        let (first, second) = if two_arrays {
+            ("first population array", "second population array")
+        } else {
+            ("population array", "")
+        };
         // The second array sits half a page plus a cache line away from the first array's
         // 4 KiB offsets, so the 19 read and 19 write streams do not alias.
-        if f32_storage {
-            Storage::F32(Pops::new(len, 0), two_arrays.then(|| Pops::new(len, 528)))
+        Ok(if f32_storage {
+            let a = Pops::new(len, 0, first)?;
+            let b = two_arrays
+                .then(|| Pops::new(len, 528, second))
+                .transpose()?;
+            Storage::F32(a, b)
         } else {
-            Storage::F64(Pops::new(len, 0), two_arrays.then(|| Pops::new(len, 264)))
-        }
+            let a = Pops::new(len, 0, first)?;
+            let b = two_arrays
+                .then(|| Pops::new(len, 264, second))
+                .transpose()?;
+            Storage::F64(a, b)
+        })
     }
 }
 
+/// Bytes in binary units with three digits (`29.7 GiB`), for the allocation error.
+fn human(b: usize) -> String {
+    let units = ["B", "KiB", "MiB", "GiB", "TiB", "PiB", "EiB"];
+    let mut v = b as f64;
+    let mut i = 0;
+    while v >= 1024.0 && i + 1 < units.len() {
+        v /= 1024.0;
+        i += 1;
+    }
+    format!("{v:.3} {}", units[i])
+}
+
 /// Allocates a zeroed array and asks for transparent huge pages on it before first touch
-/// (opt-in on these machines, worth ~19 % to a bandwidth-bound kernel).
-pub(crate) fn alloc_array<T: Copy + Default>(len: usize) -> Vec<T> {
-    let v = vec![T::default(); len];
+/// (opt-in on these machines, worth ~19 % to a bandwidth-bound kernel). A refused allocation
+/// (or a size past the address space) is [`LbmError::Allocation`] naming `what`, not the
+/// allocator's abort: the memory estimate can be right and another process take the memory
+/// meanwhile.
+pub(crate) fn alloc_array<T: Copy + Default>(
+    len: usize,
+    what: &'static str,
+) -> Result<Vec<T>, LbmError> {
+    let refused = || LbmError::Allocation {
+        what,
+        size: human(len.saturating_mul(std::mem::size_of::<T>())),
+    };
+    let mut v: Vec<T> = Vec::new();
+    v.try_reserve_exact(len).map_err(|_| refused())?;
+    // Filling commits the pages as `vec!` did; with overcommit the kernel may still refuse
+    // them later, which only an address-space or cgroup limit turns into the error above.
+    v.resize(len, T::default());
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 2 << 20;
@@ -167,5 +206,23 @@ pub(crate) fn alloc_array<T: Copy + Default>(len: usize) -> Vec<T> {
             }
         }
     }
-    v
+    Ok(v)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// A refused allocation is an error naming the array and its size, not an abort: an
+    /// array of 2^58 f64 (2 EiB) is past any machine's memory and address space.
+    #[test]
+    fn refused_allocation_is_an_error_naming_the_array() {
+        let e = alloc_array::<f64>(1 << 58, "population array").unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "could not allocate the population array (2.000 EiB): out of memory"
+        );
+        // What fits is zeroed.
+        assert!(alloc_array::<f64>(1000, "x").unwrap().iter().all(|v| *v == 0.0));
+    }
 }
