@@ -47,5 +47,57 @@ fn bench(c: &mut Criterion) {
     g.finish();
 }
 
+/// The scene of the overhead group: the paper's base capsule (Ca = 0.05, η = 0, Eb = 0) at
+/// radius `a` with viscosity ratio `v`, after `warm` coupled steps.
+fn base(a: f64, level: u32, v: f64, warm: u64) -> Simulation {
+    let text =
+        format!("[capsule]\nradius = {a}\nmesh_level = {level}\n[physics]\nCa = 0.05\nV = {v}\n");
+    let mut s = Simulation::new(&Scene::from_toml(&text).unwrap()).unwrap();
+    s.run(warm, None, &mut Vec::new(), &mut []).unwrap();
+    s
+}
+
+/// Issue 12 item 4: the coupled step of the base scene against its own lattice step (the
+/// lattice with the force field on the box's rows, as in a run), and the V ≠ 1 surcharge:
+/// the coupled step at V = 5 (band rebuild of the viscosity field, the default, and the full
+/// rebuild beside it) against V = 1, at a = 5 (default scene) and a = 12.5 (paper).
+/// `CAPSULE_BENCH_RADII=5` restricts it to one radius.
+fn overhead(c: &mut Criterion) {
+    let radii: Vec<(f64, u32)> = match std::env::var("CAPSULE_BENCH_RADII").as_deref() {
+        Ok("5") => vec![(5.0, 3)],
+        Ok("12.5") => vec![(12.5, 4)],
+        _ => vec![(5.0, 3), (12.5, 4)],
+    };
+    let mut g = c.benchmark_group("coupling_overhead");
+    g.sample_size(10);
+    g.warm_up_time(std::time::Duration::from_secs(1));
+    g.measurement_time(std::time::Duration::from_secs(4));
+    for (a, level) in radii {
+        let warm = if a < 10.0 { 300 } else { 60 };
+        let mut v1 = base(a, level, 1.0, warm);
+        let mut v5 = base(a, level, 5.0, warm);
+        let mut v5_full = base(a, level, 5.0, warm);
+        v5_full.parts_mut().2.set_incremental_viscosity(false);
+        let mut lat = base(a, level, 1.0, warm);
+        g.bench_function(format!("a{a}/V1/coupled_step"), |b| {
+            b.iter(|| v1.advance().unwrap())
+        });
+        g.bench_function(format!("a{a}/V1/lattice_step"), |b| {
+            b.iter(|| lat.parts_mut().0.step())
+        });
+        g.bench_function(format!("a{a}/V5/coupled_step"), |b| {
+            b.iter(|| v5.advance().unwrap())
+        });
+        g.bench_function(format!("a{a}/V5/coupled_step_full_rebuild"), |b| {
+            b.iter(|| v5_full.advance().unwrap())
+        });
+        g.bench_function(format!("a{a}/V1/coupled_step_again"), |b| {
+            b.iter(|| v1.advance().unwrap())
+        });
+    }
+    g.finish();
+}
+
 criterion_group!(benches, bench);
-criterion_main!(benches);
+criterion_group!(overhead_benches, overhead);
+criterion_main!(benches, overhead_benches);
