@@ -69,7 +69,8 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
 /// pool. What `capsule check` prints as the run's time, and what a cluster plan requests.
 pub fn seconds_per_step(sim: &mut Simulation, time_steps: u64) -> Result<f64, String> {
     let steps = sim.total_steps();
-    sim.seconds_per_step(1, time_steps.clamp(1, steps.max(1)))
+    // The fastest of three rounds: a round slowed by other load does not set the estimate.
+    sim.seconds_per_step(3, time_steps.clamp(1, steps.max(1)))
         .map_err(|e| e.to_string())
 }
 

@@ -52,6 +52,9 @@ pub struct Lattice {
     /// force-free (bitwise the same result when their force is zero, without reading it).
     force_rows: Vec<bool>,
     s_nu_field: Option<Vec<Real>>,
+    /// Per row: may the row's rate field differ from the uniform s_ν? Rows marked false are
+    /// swept with s_ν (bitwise the same when their field holds s_ν, without reading it).
+    s_nu_rows: Vec<bool>,
     time: u64,
 }
 
@@ -70,11 +73,12 @@ impl Lattice {
                 params.dims,
                 params.precision == Precision::F32,
                 params.stream == StreamPattern::TwoArray,
-            ),
+            )?,
             swapped: false,
             force: None,
             force_rows: vec![true; params.dims.ny * params.dims.nz],
             s_nu_field: None,
+            s_nu_rows: vec![true; params.dims.ny * params.dims.nz],
             time: 0,
         };
         lat.set_equilibrium(|_, _, _| (1.0, [0.0; 3]));
@@ -136,10 +140,22 @@ impl Lattice {
     }
 
     /// Turns on the per-cell force field (zero) and returns its components (fx, fy, fz).
+    /// Panics if the allocation is refused: [`Lattice::try_force_mut`] reports it instead.
     pub fn force_mut(&mut self) -> &mut [Vec<Real>; 3] {
-        let n = self.n;
-        self.force
-            .get_or_insert_with(|| [alloc_array(n), alloc_array(n), alloc_array(n)])
+        self.try_force_mut().unwrap_or_else(|e| panic!("{e}"))
+    }
+    /// [`Lattice::force_mut`], with a refused allocation as an error naming the field.
+    pub fn try_force_mut(&mut self) -> Result<&mut [Vec<Real>; 3], LbmError> {
+        if self.force.is_none() {
+            let n = self.n;
+            let what = "force field (one of its three components)";
+            self.force = Some([
+                alloc_array(n, what)?,
+                alloc_array(n, what)?,
+                alloc_array(n, what)?,
+            ]);
+        }
+        Ok(self.force.as_mut().expect("set above"))
     }
     pub fn force(&self) -> Option<&[Vec<Real>; 3]> {
         self.force.as_ref()
@@ -162,13 +178,27 @@ impl Lattice {
 
     /// Turns on the per-cell viscous rate field (filled with the uniform s_ν) and returns it.
     /// Values must lie in (0, 2); [`Lattice::check_rate_field`] verifies that.
+    /// Panics if the allocation is refused: [`Lattice::try_s_nu_field_mut`] reports it.
     pub fn s_nu_field_mut(&mut self) -> &mut Vec<Real> {
-        let (n, s) = (self.n, self.s_nu);
-        self.s_nu_field.get_or_insert_with(|| {
-            let mut v = alloc_array(n);
-            v.iter_mut().for_each(|x| *x = s);
-            v
-        })
+        self.try_s_nu_field_mut().unwrap_or_else(|e| panic!("{e}"))
+    }
+    /// [`Lattice::s_nu_field_mut`], with a refused allocation as an error naming the field.
+    pub fn try_s_nu_field_mut(&mut self) -> Result<&mut Vec<Real>, LbmError> {
+        if self.s_nu_field.is_none() {
+            let mut v = alloc_array(self.n, "viscosity (relaxation-rate) field")?;
+            v.iter_mut().for_each(|x| *x = self.s_nu);
+            self.s_nu_field = Some(v);
+        }
+        Ok(self.s_nu_field.as_mut().expect("set above"))
+    }
+    /// Marks which rows (y, z) of the rate field may hold a value other than the uniform s_ν;
+    /// the caller promises every other row holds exactly s_ν (the viscosity coupling knows its
+    /// box). Default: all rows.
+    pub fn set_s_nu_rows(&mut self, active: impl Fn(usize, usize) -> bool) {
+        let ny = self.params.dims.ny;
+        for (r, a) in self.s_nu_rows.iter_mut().enumerate() {
+            *a = active(r % ny, r / ny);
+        }
     }
     pub fn s_nu_field(&self) -> Option<&[Real]> {
         self.s_nu_field.as_deref()
@@ -255,8 +285,25 @@ impl Lattice {
     /// This is what the immersed boundary reads: only the nodes near the membrane.
     pub fn velocity_box(&self, origin: [i64; 3], size: [usize; 3], u: [&mut [Real]; 3]) {
         match &self.storage {
-            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, u),
-            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, u),
+            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
+            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
+        }
+    }
+
+    /// [`Lattice::velocity_box`] on the nodes of the box where `mask` is set only (the
+    /// others get zero): the immersed boundary needs the velocity only in its kernels'
+    /// support, a shell around the membrane.
+    pub fn velocity_box_masked(
+        &self,
+        origin: [i64; 3],
+        size: [usize; 3],
+        mask: &[bool],
+        u: [&mut [Real]; 3],
+    ) {
+        assert_eq!(mask.len(), size[0] * size[1] * size[2]);
+        match &self.storage {
+            Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, Some(mask), u),
+            Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, Some(mask), u),
         }
     }
 
@@ -265,6 +312,7 @@ impl Lattice {
         f: &[T],
         origin: [i64; 3],
         size: [usize; 3],
+        mask: Option<&[bool]>,
         u: [&mut [Real]; 3],
     ) {
         let d = self.params.dims;
@@ -287,11 +335,24 @@ impl Lattice {
                     continue;
                 };
                 let rs = self.row_sources(y, z);
+                let row = d.cell(0, y, z);
+                // The row wraps by comparison, not division.
+                let mut x = wrap(origin[0], d.nx);
                 for i in 0..size[0] {
-                    let x = wrap(origin[0] + i as i64, d.nx);
-                    let g = self.pre_in(f, &rs, x, d.cell(x, y, z));
+                    if i > 0 {
+                        x += 1;
+                        if x == d.nx {
+                            x = 0;
+                        }
+                    }
+                    if mask.is_some_and(|m| !m[o]) {
+                        (ux[o], uy[o], uz[o]) = (0.0, 0.0, 0.0);
+                        o += 1;
+                        continue;
+                    }
+                    let c = row + x;
+                    let g = self.pre_in(f, &rs, x, c);
                     let (rho, jm) = mrt::density_momentum(&g);
-                    let c = d.cell(x, y, z);
                     let fc = match &self.force {
                         Some(fo) => [fo[0][c], fo[1][c], fo[2][c]],
                         None => [0.0; 3],
@@ -483,6 +544,7 @@ impl Lattice {
             force,
             force_rows,
             s_nu_field,
+            s_nu_rows,
             ..
         } = self;
         let inp = Inputs {
@@ -492,6 +554,7 @@ impl Lattice {
             s_nu: *s_nu,
             stride: *stride,
             force_rows,
+            field_rows: s_nu_rows,
         };
         fn step_in<T: Stored>(
             inp: &Inputs,
