@@ -446,11 +446,30 @@ fn budget(
     let tau = knob(&|r| r.tau == 1.5);
     let kernel = knob(&|r| r.kernel == "peskin4");
     let mesh = knob(&|r| r.mesh_level == lvl + 1);
-    let lattice = limits
+    let richardson_limit = limits
         .iter()
         .find(|l| l.quantity == "D at R&P's last strain" && l.correction == "hydrodynamic")
-        .and_then(|l| l.limit.filter(|_| l.values.last().is_some_and(|v| v.0 == a)))
-        .map(|lim| d0 - lim);
+        .and_then(|l| l.limit.filter(|_| l.values.last().is_some_and(|v| v.0 == a)));
+    // Where the ladder converges faster than a power of 1/a fits (no Richardson limit), the
+    // largest corrected radius (the paper's a = 12.5) stands in for the limit.
+    let largest = runs
+        .iter()
+        .filter(|r| r.ca == 0.05 && r.correction == "hydrodynamic" && r.radius > a)
+        .max_by(|x, y| x.radius.total_cmp(&y.radius));
+    let (lattice, lattice_how) = match (richardson_limit, largest.and_then(|r| r.d_at_ref)) {
+        (Some(lim), _) => (
+            Some(d0 - lim),
+            "D(a) − Richardson limit in 1/a of the corrected ladder".to_string(),
+        ),
+        (None, Some(d)) => (
+            Some(d0 - d),
+            format!(
+                "D(a) − D(a = {}): the corrected ladder converges faster than a power of 1/a fits, so the largest radius stands in for the limit",
+                largest.map_or(0.0, |r| r.radius)
+            ),
+        ),
+        (None, None) => (None, "no Richardson limit and no larger radius".to_string()),
+    };
     let part = |name: &str, value: Option<Real>, how: &str| Part {
         name: name.to_string(),
         value,
@@ -482,11 +501,7 @@ fn budget(
             mesh.map(|d| (d0 - d) * 4.0 / 3.0),
             "(D(level) − D(level + 1)) · 4/3: second order in the edge length",
         ),
-        part(
-            "lattice (a → ∞)",
-            lattice,
-            "D(a) − Richardson limit in 1/a of the corrected ladder",
-        ),
+        part("lattice (a → ∞)", lattice, &lattice_how),
     ];
     let sensitivities = vec![
         part(
