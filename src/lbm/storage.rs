@@ -184,11 +184,32 @@ pub(crate) fn alloc_array<T: Copy + Default>(
         what,
         size: human(len.saturating_mul(std::mem::size_of::<T>())),
     };
-    let mut v: Vec<T> = Vec::new();
-    v.try_reserve_exact(len).map_err(|_| refused())?;
-    // Filling commits the pages as `vec!` did; with overcommit the kernel may still refuse
-    // them later, which only an address-space or cgroup limit turns into the error above.
-    v.resize(len, T::default());
+    // Zeroed by the allocator (for a large array: fresh pages the kernel zeroes on first
+    // touch, as `vec![0.0; len]` gave), so the huge-page hint below still comes before the
+    // first touch and the pages land where the sweep first writes them. With overcommit the
+    // kernel may still refuse a page later; an address-space limit turns that into the
+    // error here.
+    let d = T::default();
+    // SAFETY: reads the bytes of a value that lives for the whole statement.
+    let zero = unsafe {
+        std::slice::from_raw_parts(&d as *const T as *const u8, std::mem::size_of::<T>())
+    };
+    assert!(
+        zero.iter().all(|b| *b == 0),
+        "the default must be all zero bytes"
+    );
+    if len == 0 || std::mem::size_of::<T>() == 0 {
+        return Ok(vec![T::default(); len]);
+    }
+    let layout = std::alloc::Layout::array::<T>(len).map_err(|_| refused())?;
+    // SAFETY: the layout has a non-zero size (checked above).
+    let p = unsafe { std::alloc::alloc_zeroed(layout) } as *mut T;
+    if p.is_null() {
+        return Err(refused());
+    }
+    // SAFETY: `p` was allocated by the global allocator with the layout of `[T; len]`, and
+    // `len` zeroed values of T are valid Ts (T's default is all zero bytes, checked above).
+    let v = unsafe { Vec::from_raw_parts(p, len, len) };
     #[cfg(target_os = "linux")]
     {
         const HUGE: usize = 2 << 20;
@@ -223,6 +244,9 @@ mod tests {
             "could not allocate the population array (2.000 EiB): out of memory"
         );
         // What fits is zeroed.
-        assert!(alloc_array::<f64>(1000, "x").unwrap().iter().all(|v| *v == 0.0));
+        assert!(alloc_array::<f64>(1000, "x")
+            .unwrap()
+            .iter()
+            .all(|v| *v == 0.0));
     }
 }
