@@ -537,7 +537,7 @@ impl ViscosityField {
             *w = v.1;
         }
         for (q, &(v, _)) in nodes.iter().zip(values.iter()) {
-            if !(v.abs() < BAND) {
+            if v.abs() >= BAND {
                 continue;
             }
             let l = [q[0] - origin[0], q[1] - origin[1], q[2] - origin[2]];
