@@ -188,6 +188,7 @@ enum Report {
     Extremes,
     /// The immersed boundary's hydrodynamic radius: a_h - a of a translating marker shell
     /// against Hasimoto's periodic drag, per kernel.
+    #[value(name = "hydrodynamic_radius", alias = "hydrodynamic-radius")]
     HydrodynamicRadius,
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
