@@ -6,18 +6,17 @@
 //! hydrodynamically larger than its marker surface, a_h = a + δ with δ a fraction of h that
 //! depends on the kernel and not on a.
 //!
-//! Method: a rigid sphere of marker points (the icosphere of [`Mesh::icosphere`], the capsule's
-//! mesh) held fixed in a fully periodic box of side L (a simple cubic array of spheres), the
-//! fluid driven by a uniform body force g. The markers stay at their anchors X_c and are held
-//! by feedback forcing (Goldstein, Handler & Sirovich 1993; the zero-length limit of the stiff
-//! penalty spring of Krüger et al.): each step F_c ← F_c − κ U(X_c), with U the velocity
-//! interpolated by the same kernel (eq. 2.6) and F_c spread back with it (eq. 2.8), exactly
-//! as the capsule coupling does. At the steady state U(X_c) = 0 at every marker (no slip,
-//! up to round-off) and the force balance of the whole box fixes the drag exactly:
-//! F = g L³ (the body force also acts on the fluid inside the shell, as a pressure gradient
-//! acts on the whole unit cell in Hasimoto's problem). The mean velocity U is the box average
-//! (the superficial velocity of the array; at the steady state the total force vanishes, so
-//! it is the total momentum over the mass).
+//! Method (the mobility problem): a shell of marker points (the icosphere of
+//! [`Mesh::icosphere`], the capsule's mesh) in a fully periodic box of side L (a simple cubic
+//! array of spheres), loaded with a uniform traction F/area (the exact surface traction of a
+//! translating rigid sphere in Stokes flow), spread with the kernel (eq. 2.8), with the back
+//! force −F/L³ on every node so that the box carries no net force. The markers are not held:
+//! the shell's velocity V is the area-weighted mean of the velocities interpolated at the
+//! markers (eq. 2.6, u = (j + F/2)/ρ: the velocity a membrane moves with), and the spread of
+//! the marker velocities about it says how far the shell is from a rigid translation. (A held
+//! sphere with feedback forcing was tried first and dropped: with markers denser than the
+//! lattice, no slip at every marker is ill-conditioned and the sphere's velocity still drifted
+//! after 5e4 steps; `reports/hydrodynamic_radius/README.md`.)
 //!
 //! Reference: Stokes drag of a simple cubic array, F = 6πμ a_h U K(φ), φ = (4π/3)(a_h/L)³,
 //! with Sangani & Acrivos (1982, Int. J. Multiphase Flow 8:343) extending Hasimoto (1959,
@@ -30,8 +29,7 @@
 //!
 //! Why this method and not the torque in shear (method (b) of the issue): the periodic box
 //! has no walls, so the only correction is Hasimoto's, known in closed form and checked by
-//! varying L; the drag is fixed exactly by the force balance, so only one number (U) has to
-//! converge. Stokes regime: the body force is chosen for a Reynolds number Re = U a/ν (given
+//! varying L; the drag is the imposed force, so only one number (V) has to converge. Stokes regime: the body force is chosen for a Reynolds number Re = U a/ν (given
 //! per case, 1e-3 by default), and the linearity is checked by a run at 10× the force.
 
 use crate::coupling::Window;
