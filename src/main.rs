@@ -84,7 +84,12 @@ enum Cmd {
         #[arg(long = "module", value_name = "M", requires = "plan")]
         modules: Vec<String>,
         /// A further sbatch option, verbatim (e.g. `--sbatch=--qos=short`); repeatable.
-        #[arg(long = "sbatch", value_name = "OPTION", requires = "plan", allow_hyphen_values = true)]
+        #[arg(
+            long = "sbatch",
+            value_name = "OPTION",
+            requires = "plan",
+            allow_hyphen_values = true
+        )]
         sbatch: Vec<String>,
         /// Safety factor on the time estimate.
         #[arg(long, default_value_t = 3.0, requires = "plan")]
@@ -205,7 +210,10 @@ fn main() {
             replot: false,
         } => report(what, &tier, out, quiet),
         Cmd::Report {
-            what, out, replot: true, ..
+            what,
+            out,
+            replot: true,
+            ..
         } => replot(what, out),
         Cmd::Resume { dir, quiet } => {
             let opts = RunOptions {
@@ -253,7 +261,9 @@ fn main() {
         } => {
             use capsule_lbm::app::ensemble::cluster;
             if scheduler != "slurm" {
-                Err(format!("--plan `{scheduler}`: the scheduler planned for is `slurm`"))
+                Err(format!(
+                    "--plan `{scheduler}`: the scheduler planned for is `slurm`"
+                ))
             } else {
                 let o = cluster::SlurmOptions {
                     partition,
@@ -445,7 +455,11 @@ fn report(what: Report, tier: &str, out: Option<PathBuf>, quiet: bool) -> Result
                     b.radius, b.total, b.remainder
                 );
             }
-            println!("{} runs; report: {}", s.runs.len(), out.join("bias.md").display());
+            println!(
+                "{} runs; report: {}",
+                s.runs.len(),
+                out.join("bias.md").display()
+            );
             Ok(())
         }
     }

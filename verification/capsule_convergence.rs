@@ -58,7 +58,10 @@ fn convergence_report_quick() {
 #[ignore = "full tier: the paper's convergence study, many hours; `capsule report convergence --tier full`"]
 fn convergence_report_full() {
     let studies = report(Tier::Full, &out("full"), false).unwrap();
-    let lattice = studies.iter().find(|s| s.name.starts_with("lattice")).unwrap();
+    let lattice = studies
+        .iter()
+        .find(|s| s.name.starts_with("lattice"))
+        .unwrap();
     let r = lattice
         .richardson
         .as_ref()
@@ -66,6 +69,12 @@ fn convergence_report_full() {
     assert!((1.0..=2.0).contains(&r.order), "lattice order {}", r.order);
     let mesh = studies.iter().find(|s| s.name.starts_with("mesh")).unwrap();
     let d: Vec<f64> = mesh.points.iter().map(|p| p.d_stop).collect();
-    let (lo, hi) = d.iter().fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
-    assert!((hi - lo) / hi < 0.01, "mesh levels spread {:.4} of D", (hi - lo) / hi);
+    let (lo, hi) = d
+        .iter()
+        .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+    assert!(
+        (hi - lo) / hi < 0.01,
+        "mesh levels spread {:.4} of D",
+        (hi - lo) / hi
+    );
 }

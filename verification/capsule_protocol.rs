@@ -42,7 +42,10 @@ fn small_deformation_limit() {
     // +13.6 %), 6.42 at a = 8 (+2.7 %, `reports/bias/`; 6.32 at Ca = 0.025 there, so D/Ca
     // extrapolated linearly to Ca → 0 is 6.52, +4.3 %: the budget's residual). Bound: within
     // 8 % of 25/4 at this a = 6 (it was a 20 % band on the paper's method).
-    assert!((ratio / 6.25 - 1.0).abs() < SMALL_DEF_BOUND, "D/Ca = {ratio}");
+    assert!(
+        (ratio / 6.25 - 1.0).abs() < SMALL_DEF_BOUND,
+        "D/Ca = {ratio}"
+    );
     // θ below π/4 (measured 0.221 π).
     assert!(
         last.theta < PI / 4.0 && last.theta > 0.2 * PI,
@@ -60,7 +63,11 @@ const SMALL_DEF_BOUND: f64 = 0.08;
 
 #[test]
 fn recovery_in_both_start_stop_modes() {
-    let mut plot = Plot::new("Shear then recovery, Ca = 0.05 (a = 4, 1280 triangles, tau = 1.5)", "kt", "D_xy");
+    let mut plot = Plot::new(
+        "Shear then recovery, Ca = 0.05 (a = 4, 1280 triangles, tau = 1.5)",
+        "kt",
+        "D_xy",
+    );
     let mut rows = Vec::new();
     for mode in ["impulsive", "walls"] {
         let toml = format!("[capsule]\nradius = 4.0\nmesh_level = 3\n[protocol]\nshear_kt = 2.5\nrecovery_kt = 2.5\nstart = \"{mode}\"\n[numerics]\ntau = 1.5\n");

@@ -94,12 +94,24 @@ fn help_lists_every_report() {
     let cwd = case_dir("help");
     let (code, out, _) = capsule(&cwd, &["report", "--help"]);
     assert_eq!(code, Some(0));
-    for r in ["convergence", "tradeoff", "extremes", "hydrodynamic_radius", "bias"] {
+    for r in [
+        "convergence",
+        "tradeoff",
+        "extremes",
+        "hydrodynamic_radius",
+        "bias",
+    ] {
         assert!(out.contains(r), "`capsule report --help` lacks {r}: {out}");
     }
     let (code, _, err) = capsule(&cwd, &["report", "nonsense"]);
     assert_eq!(code, Some(2));
-    for r in ["convergence", "tradeoff", "extremes", "hydrodynamic_radius", "bias"] {
+    for r in [
+        "convergence",
+        "tradeoff",
+        "extremes",
+        "hydrodynamic_radius",
+        "bias",
+    ] {
         assert!(err.contains(r), "the refusal lacks {r}: {err}");
     }
 }

@@ -100,7 +100,9 @@ fn cluster_plan_and_collect_quick() {
             .replace("0.2]", "0.3]"),
     )
     .unwrap();
-    let e = cluster::plan(&other, &out, &o, true).unwrap_err().to_string();
+    let e = cluster::plan(&other, &out, &o, true)
+        .unwrap_err()
+        .to_string();
     assert!(e.contains("plan of another sweep"), "{e}");
 
     // Member 0 finishes; member 1 failed (its task wrote the error); member 2 runs.
@@ -123,7 +125,10 @@ fn cluster_plan_and_collect_quick() {
         "{e}"
     );
     assert!(e.contains("Ca=0.05: finished"), "{e}");
-    assert!(!out.join("ensemble.md").exists(), "no report from an incomplete set");
+    assert!(
+        !out.join("ensemble.md").exists(),
+        "no report from an incomplete set"
+    );
     drop(lock);
 
     // Interrupted after its first checkpoint.
@@ -132,18 +137,23 @@ fn cluster_plan_and_collect_quick() {
         stop_after: Some(ms[2].steps * 3 / 4),
     };
     let _ = crate::common::one_thread(|| run::run(&scene(2), &rdir(2), &stop));
-    assert_eq!(cluster::state_of(&ms[2], &rdir(2)), State::Interrupted(true));
+    assert_eq!(
+        cluster::state_of(&ms[2], &rdir(2)),
+        State::Interrupted(true)
+    );
     let e = cluster::collect(&out, false, true).unwrap_err().to_string();
     assert!(e.contains("Ca=0.2: interrupted (a checkpoint"), "{e}");
     assert!(e.contains("submit-members.sh"), "{e}");
     let c = cluster::collect(&out, true, true).unwrap();
     assert_eq!(c.missing.len(), 1);
     let md = std::fs::read_to_string(out.join("ensemble.md")).unwrap();
-    assert!(md.contains("**INCOMPLETE**") && md.contains("- MISSING Ca=0.2"), "{md}");
+    assert!(
+        md.contains("**INCOMPLETE**") && md.contains("- MISSING Ca=0.2"),
+        "{md}"
+    );
     assert!(md.contains("- FAILED Ca=0.1: step 12"), "{md}");
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("ensemble.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("ensemble.json")).unwrap()).unwrap();
     assert_eq!(json["rows"].as_array().unwrap().len(), 2);
     assert!(json["missing"][0].as_str().unwrap().starts_with("Ca=0.2"));
 
@@ -153,12 +163,15 @@ fn cluster_plan_and_collect_quick() {
     assert!(c.missing.is_empty());
     assert_eq!((c.failed, c.runs), (1, 3));
     let json: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("ensemble.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(out.join("ensemble.json")).unwrap()).unwrap();
     assert!(json.get("missing").is_none());
     let rows = json["rows"].as_array().unwrap();
     for i in [0, 2] {
-        assert!(rows[i]["r"]["Ok"]["k_tau"].as_f64().unwrap() > 0.0, "{}", rows[i]);
+        assert!(
+            rows[i]["r"]["Ok"]["k_tau"].as_f64().unwrap() > 0.0,
+            "{}",
+            rows[i]
+        );
     }
     assert!(rows[1]["failed"].as_str().unwrap().contains("volume drift"));
     // A folder without a plan is refused in words.
@@ -204,7 +217,10 @@ fn queued(jobs: &[String]) -> bool {
 fn wait_done(jobs: &[String], limit: Duration) {
     let t0 = Instant::now();
     while queued(jobs) {
-        assert!(t0.elapsed() < limit, "jobs {jobs:?} still queued after {limit:?}");
+        assert!(
+            t0.elapsed() < limit,
+            "jobs {jobs:?} still queued after {limit:?}"
+        );
         std::thread::sleep(Duration::from_millis(500));
     }
 }
@@ -213,8 +229,7 @@ fn wait_done(jobs: &[String], limit: Duration) {
 /// folders and the wall times.
 fn fits_of(dir: &Path) -> serde_json::Value {
     let mut v: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(dir.join("ensemble.json")).unwrap())
-            .unwrap();
+        serde_json::from_str(&std::fs::read_to_string(dir.join("ensemble.json")).unwrap()).unwrap();
     for r in v["rows"].as_array_mut().unwrap() {
         let r = r.as_object_mut().unwrap();
         r.remove("dir");
@@ -263,7 +278,11 @@ fn cluster_slurm() {
         BIN,
     ]);
     assert!(ok, "plan: {text}");
-    log += &format!("- plan: {:.1} s\n```\n{}```\n", t.elapsed().as_secs_f64(), text);
+    log += &format!(
+        "- plan: {:.1} s\n```\n{}```\n",
+        t.elapsed().as_secs_f64(),
+        text
+    );
     let plan = cluster::read_plan(&clus).unwrap();
     let ms = plan.stages[0].members.clone();
     let rdir = |root: &Path, i: usize| root.join("runs").join(&ms[i].dir_name);
@@ -275,7 +294,10 @@ fn cluster_slurm() {
     assert_eq!(jobs.len(), 1, "one group of equal requests");
     let ck = RunFolder::new(rdir(&clus, 1)).checkpoint();
     while !ck.exists() {
-        assert!(t.elapsed() < Duration::from_secs(300), "member 1 wrote no checkpoint");
+        assert!(
+            t.elapsed() < Duration::from_secs(300),
+            "member 1 wrote no checkpoint"
+        );
         std::thread::sleep(Duration::from_millis(200));
     }
     std::thread::sleep(Duration::from_millis(1500));
@@ -293,14 +315,20 @@ fn cluster_slurm() {
     let (ok, text) = capsule(&["collect", clus.to_str().unwrap()]);
     assert!(!ok, "an incomplete set is refused:\n{text}");
     assert!(text.contains("Ca=0.1: interrupted (a checkpoint"), "{text}");
-    assert!(text.contains("Ca=2.0: FAILED:") && text.contains("volume drift"), "{text}");
+    assert!(
+        text.contains("Ca=2.0: FAILED:") && text.contains("volume drift"),
+        "{text}"
+    );
     assert!(text.contains("Ca=0.05: finished"), "{text}");
     assert!(!clus.join("ensemble.md").exists());
     log += &format!("- `capsule collect` after the first array (exit 1):\n```\n{text}```\n");
     let (_, text) = capsule(&["collect", clus.to_str().unwrap(), "--allow-incomplete"]);
     let md = std::fs::read_to_string(clus.join("ensemble.md")).unwrap();
     assert!(md.contains("- MISSING Ca=0.1"), "{md}");
-    log += &format!("- `capsule collect --allow-incomplete`: the report's head:\n```\n{}\n```\n", md.lines().take(8).collect::<Vec<_>>().join("\n"));
+    log += &format!(
+        "- `capsule collect --allow-incomplete`: the report's head:\n```\n{}\n```\n",
+        md.lines().take(8).collect::<Vec<_>>().join("\n")
+    );
     let _ = text;
 
     // Resubmit: member 1 resumes from its checkpoint; 0 and 2 exit at once.
@@ -313,7 +341,10 @@ fn cluster_slurm() {
         std::fs::read_to_string(logs.join(format!("members-{job}_{i}.out"))).unwrap_or_default()
     };
     let l1 = task_log(&jobs2[0], 1);
-    assert!(l1.contains("capsule resume --quiet"), "resubmitted member 1 resumed:\n{l1}");
+    assert!(
+        l1.contains("capsule resume --quiet"),
+        "resubmitted member 1 resumed:\n{l1}"
+    );
     assert!(task_log(&jobs2[0], 0).contains("finished already"));
     assert!(task_log(&jobs2[0], 2).contains("failed earlier"));
     log += &format!(
@@ -326,9 +357,18 @@ fn cluster_slurm() {
 
     // The local executor on the same sweep.
     let t = Instant::now();
-    let (ok, text) = capsule(&["sweep", sweep.to_str().unwrap(), "--out", local.to_str().unwrap(), "--quiet"]);
+    let (ok, text) = capsule(&[
+        "sweep",
+        sweep.to_str().unwrap(),
+        "--out",
+        local.to_str().unwrap(),
+        "--quiet",
+    ]);
     assert!(!ok && text.contains("1 of 3 runs failed"), "{text}");
-    log += &format!("- local `capsule sweep` (jobs = 2): {:.1} s\n", t.elapsed().as_secs_f64());
+    log += &format!(
+        "- local `capsule sweep` (jobs = 2): {:.1} s\n",
+        t.elapsed().as_secs_f64()
+    );
 
     // Bit for bit.
     let (a, b) = (fits_of(&local), fits_of(&clus));
@@ -351,9 +391,14 @@ fn cluster_slurm() {
             if i == 1 { " (cancelled, resubmitted, resumed)" } else { "" }
         );
     }
-    let failed = |root: &Path| std::fs::read_to_string(RunFolder::new(rdir(root, 2)).failed()).unwrap();
+    let failed =
+        |root: &Path| std::fs::read_to_string(RunFolder::new(rdir(root, 2)).failed()).unwrap();
     assert_eq!(failed(&local).trim(), failed(&clus).trim());
-    log += &format!("- member 2 ({}) failed with the same error on both: `{}`\n", ms[2].label, failed(&clus).trim());
+    log += &format!(
+        "- member 2 ({}) failed with the same error on both: `{}`\n",
+        ms[2].label,
+        failed(&clus).trim()
+    );
     log += &format!("\nTotal {:.1} s.\n", t0.elapsed().as_secs_f64());
     std::fs::write(dir.join("cluster_slurm.md"), &log).unwrap();
     eprintln!("{log}");

@@ -40,7 +40,11 @@ fn every_committed_svg_renders() {
     let root = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let mut files = Vec::new();
     svgs(&root.join("reports"), &mut files);
-    assert!(files.len() >= 10, "found only {} SVGs under reports/", files.len());
+    assert!(
+        files.len() >= 10,
+        "found only {} SVGs under reports/",
+        files.len()
+    );
     let mut opt = resvg::usvg::Options::default();
     opt.fontdb_mut().load_system_fonts();
     let fonts = opt.fontdb.len();
@@ -75,7 +79,11 @@ fn every_committed_svg_renders() {
             bad.push(format!("{rel}: empty size {size:?}"));
             continue;
         };
-        resvg::render(&tree, resvg::tiny_skia::Transform::default(), &mut pix.as_mut());
+        resvg::render(
+            &tree,
+            resvg::tiny_skia::Transform::default(),
+            &mut pix.as_mut(),
+        );
         // Pixels that are neither white nor transparent: the figure's ink.
         let ink = pix
             .pixels()
@@ -84,7 +92,10 @@ fn every_committed_svg_renders() {
             .count();
         let frac = ink as f64 / (size.width() * size.height()) as f64;
         if frac < 0.005 {
-            bad.push(format!("{rel}: renders almost nothing ({:.2} % ink)", 100.0 * frac));
+            bad.push(format!(
+                "{rel}: renders almost nothing ({:.2} % ink)",
+                100.0 * frac
+            ));
         }
         let png = out.join(rel.replace('/', "__")).with_extension("png");
         pix.save_png(&png).unwrap();
@@ -93,5 +104,9 @@ fn every_committed_svg_renders() {
         "{} SVGs rendered ({fonts} system font faces, sans-serif = {sans:?})",
         files.len()
     );
-    assert!(bad.is_empty(), "figures that do not render:\n{}", bad.join("\n"));
+    assert!(
+        bad.is_empty(),
+        "figures that do not render:\n{}",
+        bad.join("\n")
+    );
 }

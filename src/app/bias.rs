@@ -217,14 +217,28 @@ fn members(p: &Plan) -> Result<Vec<Member>, String> {
         ("peskin4", "numerics.kernel", S("peskin4".into())),
         ("level+1", "capsule.mesh_level", I(p.level as i64 + 1)),
         ("tau=1.5", "numerics.tau", F(1.5)),
-        ("walls farther", "domain.size_radii", arr([10.0, 10.0 * p.walls, 8.0])),
+        (
+            "walls farther",
+            "domain.size_radii",
+            arr([10.0, 10.0 * p.walls, 8.0]),
+        ),
         ("Re=0.025", "physics.Re", F(0.025)),
         ("images 1.5x", "domain.size_radii", arr([15.0, 10.0, 12.0])),
     ];
     for (name, key, val) in knobs {
-        let mut t = scene(p.budget_radius, 0.05, p.level, p.shear_kt, 0.0, "hydrodynamic");
+        let mut t = scene(
+            p.budget_radius,
+            0.05,
+            p.level,
+            p.shear_kt,
+            0.0,
+            "hydrodynamic",
+        );
         ensemble::set_path(&mut t, key, val).map_err(|e| e.to_string())?;
-        add(format!("a={} Ca=0.05 hydrodynamic {name}", p.budget_radius), t);
+        add(
+            format!("a={} Ca=0.05 hydrodynamic {name}", p.budget_radius),
+            t,
+        );
     }
     // The paper's method over the capillary ladder last: the comparison, not the budget.
     for (l, t) in capillary(p, "none") {
@@ -273,8 +287,8 @@ fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
         Some(c) => {
             let kt = c.last().map_or(kt_stop, |l| l.0.min(kt_stop));
             let ours = d_at(&rows, kt).map(|x| x.0);
-            let theirs = d_at(&c.iter().map(|&(k, d)| (k, d, 0.0)).collect::<Vec<_>>(), kt)
-                .map(|x| x.0);
+            let theirs =
+                d_at(&c.iter().map(|&(k, d)| (k, d, 0.0)).collect::<Vec<_>>(), kt).map(|x| x.0);
             (Some(kt), ours, theirs)
         }
         None => (None, None, None),
@@ -355,8 +369,10 @@ fn analyse(tier: &str, p: &Plan, runs: Vec<BiasRun>) -> Study {
             ("k tau_r", |r| r.k_tau_r),
         ];
         for (q, get) in quantities {
-            let values: Vec<(Real, Real)> =
-                lad.iter().filter_map(|r| get(r).map(|v| (r.radius, v))).collect();
+            let values: Vec<(Real, Real)> = lad
+                .iter()
+                .filter_map(|r| get(r).map(|v| (r.radius, v)))
+                .collect();
             limits.push(limit(q, c, values));
         }
     }
@@ -449,7 +465,10 @@ fn budget(
     let richardson_limit = limits
         .iter()
         .find(|l| l.quantity == "D at R&P's last strain" && l.correction == "hydrodynamic")
-        .and_then(|l| l.limit.filter(|_| l.values.last().is_some_and(|v| v.0 == a)));
+        .and_then(|l| {
+            l.limit
+                .filter(|_| l.values.last().is_some_and(|v| v.0 == a))
+        });
     // Where the ladder converges faster than a power of 1/a fits (no Richardson limit), the
     // largest corrected radius (the paper's a = 12.5) stands in for the limit.
     let largest = runs
@@ -484,7 +503,10 @@ fn budget(
         part(
             "walls at ±5a (H → ∞)",
             walls.map(|d| (d0 - d) / (1.0 - wf.powi(-3))),
-            &format!("(D(H = 10a) − D(H = {}a)) / (1 − {wf}⁻³): the wall effect taken as (a/H)³", 10.0 * wf),
+            &format!(
+                "(D(H = 10a) − D(H = {}a)) / (1 − {wf}⁻³): the wall effect taken as (a/H)³",
+                10.0 * wf
+            ),
         ),
         part(
             "periodic images in x, z (L → ∞)",
@@ -593,7 +615,10 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
         .runs
         .iter()
         .filter(|r| {
-            r.size_radii == [10.0, 10.0, 8.0] && r.tau == 2.0 && r.re == 0.05 && r.kernel == "cosine"
+            r.size_radii == [10.0, 10.0, 8.0]
+                && r.tau == 2.0
+                && r.re == 0.05
+                && r.kernel == "cosine"
         })
         .collect();
     rows.sort_by(|a, b| {
@@ -639,7 +664,11 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
         "| quantity | correction | values (a: value) | limit | order | error at the largest a |\n|---|---|---|---|---|---|"
     );
     for l in &s.limits {
-        let vals: Vec<String> = l.values.iter().map(|(a, v)| format!("{a}: {v:.4}")).collect();
+        let vals: Vec<String> = l
+            .values
+            .iter()
+            .map(|(a, v)| format!("{a}: {v:.4}"))
+            .collect();
         let _ = writeln!(
             md,
             "| {} | {} | {} | {} | {} | {} |",
@@ -652,9 +681,16 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
                 .map_or("–".into(), |e| format!("{:.1} %", 100.0 * e))
         );
     }
-    let _ = writeln!(md, "\n## Runs\n\n| run | cell updates | wall s (one thread) |\n|---|---|---|");
+    let _ = writeln!(
+        md,
+        "\n## Runs\n\n| run | cell updates | wall s (one thread) |\n|---|---|---|"
+    );
     for r in &s.runs {
-        let _ = writeln!(md, "| {} | {:.3e} | {:.0} |", r.label, r.cell_updates, r.wall_seconds);
+        let _ = writeln!(
+            md,
+            "| {} | {:.3e} | {:.0} |",
+            r.label, r.cell_updates, r.wall_seconds
+        );
     }
     std::fs::write(out.join("bias.md"), md).map_err(|e| e.to_string())
 }

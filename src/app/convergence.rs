@@ -230,7 +230,9 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         "idle wall seconds (steps x timed ms/step)",
         "|D - D_Richardson|",
     )
-    .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; a and N of each run beside its point"))
+    .caption(format!(
+        "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; a and N of each run beside its point"
+    ))
     .log_log();
     for s in &studies {
         md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | steps | cell updates | ms/step (timed) | idle s | recorded wall s |\n|---|---|---|---|---|---|---|---|---|\n", s.name));
@@ -260,9 +262,8 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         } else {
             "lattice"
         };
-        let label = |p: &StudyPoint| {
-            format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level))
-        };
+        let label =
+            |p: &StudyPoint| format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level));
         let mut conv = Plot::new(format!("Convergence, {}: D_xy at the stop against h", s.name), "h", "D_xy at the stop")
             .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}, D at kt = {kt}; a and N of each run beside its point"))
             .with(
@@ -273,10 +274,15 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
             let (h0, h1) = s
                 .points
                 .iter()
-                .fold((Real::INFINITY, 0.0 as Real), |(a, b), p| (a.min(p.h), b.max(p.h)));
+                .fold((Real::INFINITY, 0.0 as Real), |(a, b), p| {
+                    (a.min(p.h), b.max(p.h))
+                });
             conv = conv.with(
                 Series::fit(
-                    format!("Richardson limit D = {:.5} (order {:.2})", r.d_extrapolated, r.order),
+                    format!(
+                        "Richardson limit D = {:.5} (order {:.2})",
+                        r.d_extrapolated, r.order
+                    ),
                     vec![(0.0, r.d_extrapolated), (h1.max(h0), r.d_extrapolated)],
                 )
                 .color(6),
@@ -284,8 +290,14 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         }
         conv.write_svg(&out.join(format!("convergence_{slug}.svg")))?;
         // Paper Fig. 3: D_xy(kt) of every run of the study.
-        let mut curves = Plot::new(format!("Paper Fig. 3: D_xy(kt), {}", s.name), "strain kt", "D_xy")
-            .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; shear from rest"));
+        let mut curves = Plot::new(
+            format!("Paper Fig. 3: D_xy(kt), {}", s.name),
+            "strain kt",
+            "D_xy",
+        )
+        .caption(format!(
+            "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; shear from rest"
+        ));
         for p in &s.points {
             let h = RunFolder::new(point_dir(out, p.radius, p.mesh_level)).read_history();
             curves = curves.with(Series::line(

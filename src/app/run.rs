@@ -569,17 +569,14 @@ fn write_summary(
         crate::report::plot::tick(stop_kt)
     ))
     .x_range(0.0, end_kt.max(stop_kt))
-    .with(
-        Series::line(
-            "this run",
-            samples.iter().map(|s| (s.kt, s.d_xy)).collect(),
-        )
-        .color(0),
-    );
+    .with(Series::line("this run", samples.iter().map(|s| (s.kt, s.d_xy)).collect()).color(0));
     if sim.units().steps_recovery > 0 {
         plot = plot.vline(
             stop_kt,
-            format!("stop of the shear, kt = {}", crate::report::plot::tick(stop_kt)),
+            format!(
+                "stop of the shear, kt = {}",
+                crate::report::plot::tick(stop_kt)
+            ),
         );
     }
     if let Ok(f) = &response {
@@ -610,10 +607,13 @@ fn write_summary(
             // A curve under steady shear: comparable up to the stop only.
             Series::points(
                 format!("{name} (shear)"),
-                curve.into_iter().filter(|&(kt, _)| kt <= stop_kt + 1e-9).collect(),
+                curve
+                    .into_iter()
+                    .filter(|&(kt, _)| kt <= stop_kt + 1e-9)
+                    .collect(),
             )
             .color(6)
-                .marker(crate::report::plot::Marker::Circle),
+            .marker(crate::report::plot::Marker::Circle),
         );
     }
     plot.write_svg(&RunFolder::new(out).plot())

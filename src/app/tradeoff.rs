@@ -442,7 +442,9 @@ pub fn plot_work_precision(out: &Path, map: &Map) -> Result<Vec<String>, String>
                     (
                         p.wall_seconds,
                         p.err_d,
-                        set.replace("tau", "τ").replace("radius", "a").replace('"', ""),
+                        set.replace("tau", "τ")
+                            .replace("radius", "a")
+                            .replace('"', ""),
                     )
                 })
                 .collect();

@@ -160,7 +160,11 @@ const LEGEND_WIDTH: u32 = 250;
 /// round values, so a narrow log axis still has labelled ticks.
 pub fn log_ticks(a: f64, b: f64) -> Vec<f64> {
     let (d0, d1) = (a.log10().floor() as i32, b.log10().ceil() as i32);
-    for mults in [&[1.0][..], &[1.0, 2.0, 5.0], &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0]] {
+    for mults in [
+        &[1.0][..],
+        &[1.0, 2.0, 5.0],
+        &[1.0, 2.0, 3.0, 4.0, 5.0, 6.0, 7.0, 8.0, 9.0],
+    ] {
         let t: Vec<f64> = (d0..=d1)
             .flat_map(|d| mults.iter().map(move |m| m * 10f64.powi(d)))
             .filter(|&v| v >= a && v <= b)
@@ -247,7 +251,9 @@ where
         Marker::Diamond => area.draw(
             &(EmptyElement::at(at) + Polygon::new(vec![(0, -6), (5, 0), (0, 6), (-5, 0)], fill)),
         ),
-        Marker::Cross => area.draw(&(EmptyElement::at(at) + Cross::new((0, 0), 4, c.stroke_width(2)))),
+        Marker::Cross => {
+            area.draw(&(EmptyElement::at(at) + Cross::new((0, 0), 4, c.stroke_width(2))))
+        }
     }
     .map_err(e)
 }
@@ -378,11 +384,19 @@ impl Plot {
         root.fill(&WHITE).map_err(err)?;
         let head = if self.caption.is_some() { 62 } else { 40 };
         let (top, body) = root.split_vertically(head);
-        top.draw_text(&self.title, &("sans-serif", 20).into_font().color(&BLACK), (14, 8))
-            .map_err(err)?;
+        top.draw_text(
+            &self.title,
+            &("sans-serif", 20).into_font().color(&BLACK),
+            (14, 8),
+        )
+        .map_err(err)?;
         if let Some(c) = &self.caption {
-            top.draw_text(c, &("sans-serif", 15).into_font().color(&BLACK.mix(0.8)), (14, 36))
-                .map_err(err)?;
+            top.draw_text(
+                c,
+                &("sans-serif", 15).into_font().color(&BLACK.mix(0.8)),
+                (14, 36),
+            )
+            .map_err(err)?;
         }
         let (chart_area, legend) = body.split_horizontally(WIDTH - LEGEND_WIDTH);
         let ys = (y0, y1);
@@ -394,13 +408,9 @@ impl Plot {
             (Scale::Linear, Scale::Log10) => {
                 self.draw(&chart_area, x0..x1, log_axis(y0, y1), &data, ys)
             }
-            (Scale::Log10, Scale::Log10) => self.draw(
-                &chart_area,
-                log_axis(x0, x1),
-                log_axis(y0, y1),
-                &data,
-                ys,
-            ),
+            (Scale::Log10, Scale::Log10) => {
+                self.draw(&chart_area, log_axis(x0, x1), log_axis(y0, y1), &data, ys)
+            }
         };
         res.map_err(|e| format!("plot {}: {e}", path.display()))?;
         self.draw_legend(&legend, &data)
@@ -463,13 +473,19 @@ impl Plot {
         }
         // Solid curves first, then the dashed ones (fits: the curve under a fit shows through
         // its gaps), then markers and labels on top.
-        for d in data.iter().filter(|d| !d.s.dashed && d.s.style != Style::Points) {
+        for d in data
+            .iter()
+            .filter(|d| !d.s.dashed && d.s.style != Style::Points)
+        {
             let w = if d.s.style == Style::Line { 2 } else { 1 };
             chart
                 .draw_series(LineSeries::new(d.pts.clone(), d.color.stroke_width(w)))
                 .map_err(e)?;
         }
-        for d in data.iter().filter(|d| d.s.dashed && d.s.style != Style::Points) {
+        for d in data
+            .iter()
+            .filter(|d| d.s.dashed && d.s.style != Style::Points)
+        {
             chart
                 .draw_series(DashedLineSeries::new(
                     d.pts.clone(),
@@ -503,7 +519,11 @@ impl Plot {
         Ok(())
     }
 
-    fn draw_legend(&self, area: &DrawingArea<SVGBackend, Shift>, data: &[Drawn]) -> Result<(), String> {
+    fn draw_legend(
+        &self,
+        area: &DrawingArea<SVGBackend, Shift>,
+        data: &[Drawn],
+    ) -> Result<(), String> {
         let e = |e: DrawingAreaErrorKind<_>| format!("{e:?}");
         let font = ("sans-serif", 13).into_font().color(&BLACK);
         let mut y = 24;
@@ -545,13 +565,19 @@ mod tests {
 
     #[test]
     fn legend_wraps_at_spaces_and_markers_cycle() {
-        assert_eq!(wrap("fit eq. 4.1: k tau_s = 0.526", 12), vec!["fit eq. 4.1:", "k tau_s =", "0.526"]);
+        assert_eq!(
+            wrap("fit eq. 4.1: k tau_s = 0.526", 12),
+            vec!["fit eq. 4.1:", "k tau_s =", "0.526"]
+        );
         let dir = crate::io::testutil::scratch("plot-style");
         let p = Plot::new("t", "x", "y")
             .caption(resolution(5.0, 1280, 1.5))
             .log_log()
             .vline(2.0, "stop")
-            .with(Series::points("a", vec![(1.0, 1.0), (10.0, 0.1), (-1.0, 3.0)]).labels(vec!["r = 1".into()]))
+            .with(
+                Series::points("a", vec![(1.0, 1.0), (10.0, 0.1), (-1.0, 3.0)])
+                    .labels(vec!["r = 1".into()]),
+            )
             .with(Series::points("b", vec![(2.0, 2.0)]))
             .with(Series::fit("fit", vec![(1.0, 1.0), (10.0, 0.1)]));
         let f = dir.join("p.svg");
@@ -561,11 +587,26 @@ mod tests {
         assert!(svg.contains("r = 1"));
         // Series a: circles; b: squares (rect); Okabe–Ito blue and vermillion.
         assert!(svg.contains("<circle") && svg.contains("<rect"));
-        assert!(svg.contains("#0072B2") && svg.contains("#D55E00"), "palette colours");
+        assert!(
+            svg.contains("#0072B2") && svg.contains("#D55E00"),
+            "palette colours"
+        );
         assert!(!svg.contains("log10"), "real log axes, not log10 labels");
-        assert_eq!(log_ticks(5.0, 300.0), vec![5.0, 10.0, 20.0, 50.0, 100.0, 200.0]);
+        assert_eq!(
+            log_ticks(5.0, 300.0),
+            vec![5.0, 10.0, 20.0, 50.0, 100.0, 200.0]
+        );
         assert!(log_ticks(0.016, 0.026).len() >= 3);
         assert_eq!(log_ticks(1e-4, 1.0).len(), 5);
-        assert_eq!((tick(100.0), tick(0.25), tick(0.001), tick(2e-5), tick(12.5)), ("100".into(), "0.25".into(), "0.001".into(), "2e-5".into(), "12.5".into()));
+        assert_eq!(
+            (tick(100.0), tick(0.25), tick(0.001), tick(2e-5), tick(12.5)),
+            (
+                "100".into(),
+                "0.25".into(),
+                "0.001".into(),
+                "2e-5".into(),
+                "12.5".into()
+            )
+        );
     }
 }

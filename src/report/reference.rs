@@ -38,11 +38,26 @@ const CURVES: &[(&str, f64, f64, &str)] = &[
 /// Pozrikidis 1995 (J. Fluid Mech. 297), neo-Hookean-type membrane, V = 1: short records (to
 /// kt ≈ 0.4–2), a second boundary-integral reference beside R&P 1998. (Ca, CSV text).
 const POZRIKIDIS_1995: &[(f64, &str)] = &[
-    (0.0125, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.0125.csv")),
-    (0.025, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.025.csv")),
-    (0.05, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.05.csv")),
-    (0.1, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.1.csv")),
-    (0.2, include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.2.csv")),
+    (
+        0.0125,
+        include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.0125.csv"),
+    ),
+    (
+        0.025,
+        include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.025.csv"),
+    ),
+    (
+        0.05,
+        include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.05.csv"),
+    ),
+    (
+        0.1,
+        include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.1.csv"),
+    ),
+    (
+        0.2,
+        include_str!("../../reference-data/pozrikidis1995_nh_lambda1_ca0.2.csv"),
+    ),
 ];
 
 /// Pozrikidis 1995's D(kt) at capillary number `ca`, if digitised.

@@ -89,7 +89,10 @@ impl SlurmOptions {
                 return bad(format!("--threads {t}: 1..=1024"));
             }
         }
-        for (name, v) in [("--partition", &self.partition), ("--account", &self.account)] {
+        for (name, v) in [
+            ("--partition", &self.partition),
+            ("--account", &self.account),
+        ] {
             if let Some(v) = v {
                 if v.is_empty() || v.chars().any(|c| c.is_whitespace() || c == '\'') {
                     return bad(format!("{name} `{v}`: a name without spaces or quotes"));
@@ -223,9 +226,13 @@ fn plan_members(
             label: m.label.clone(),
             msg,
         };
-        let u = m.scene.lattice_units().map_err(|e| member_err(e.to_string()))?;
-        let mem = crate::app::resources::estimate(&m.scene, &u, crate::app::run::storage_of(&m.scene))
-            .memory();
+        let u = m
+            .scene
+            .lattice_units()
+            .map_err(|e| member_err(e.to_string()))?;
+        let mem =
+            crate::app::resources::estimate(&m.scene, &u, crate::app::run::storage_of(&m.scene))
+                .memory();
         let (secs, steps) = if o.time_steps > 0 {
             pool.install(|| crate::app::check::run_seconds(&m.scene, o.time_steps))
                 .map_err(member_err)?
@@ -287,7 +294,11 @@ pub fn sbatch_script(
     o: &SlurmOptions,
 ) -> String {
     let first = members[0];
-    let runs = if stage == TWINS { sf.twins() } else { sf.runs() };
+    let runs = if stage == TWINS {
+        sf.twins()
+    } else {
+        sf.runs()
+    };
     let ids: Vec<String> = members.iter().map(|m| m.index.to_string()).collect();
     let slowest = members
         .iter()
@@ -422,7 +433,11 @@ fn write_stage(
     capsule: &str,
     o: &SlurmOptions,
 ) -> Result<(), SweepError> {
-    let runs = if stage == TWINS { sf.twins() } else { sf.runs() };
+    let runs = if stage == TWINS {
+        sf.twins()
+    } else {
+        sf.runs()
+    };
     for p in planned {
         let dir = runs.join(&p.dir_name);
         let folder = RunFolder::new(&dir);
@@ -541,7 +556,10 @@ pub fn plan(
             .find(|s| s.name == MEMBERS)
             .is_some_and(|s| {
                 s.members.len() == members.len()
-                    && s.members.iter().zip(&members).all(|(p, m)| p.dir_name == m.dir_name)
+                    && s.members
+                        .iter()
+                        .zip(&members)
+                        .all(|(p, m)| p.dir_name == m.dir_name)
             });
         if !same {
             return Err(out_err(format!(
@@ -681,7 +699,8 @@ pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collec
     use report::Row;
     let mut plan = read_plan(out)?;
     // Absolute: a twins' stage planned here writes scripts that run elsewhere.
-    let out = &std::fs::canonicalize(out).map_err(|e| out_err(format!("{}: {e}", out.display())))?;
+    let out =
+        &std::fs::canonicalize(out).map_err(|e| out_err(format!("{}: {e}", out.display())))?;
     let sf = SweepFolder::new(out);
     let _lock = crate::io::lock_output_dir(out).map_err(out_err)?;
     let stage_states = |stage: &Stage, runs: &Path| -> Vec<(String, State)> {
@@ -717,7 +736,12 @@ pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collec
             State::Failed(e) => Some(e.clone()),
             _ => None,
         };
-        Ok(Row::read(&p.label, &runs.join(&p.dir_name), &scene_of(p)?, failed))
+        Ok(Row::read(
+            &p.label,
+            &runs.join(&p.dir_name),
+            &scene_of(p)?,
+            failed,
+        ))
     };
     let mut rows = Vec::new();
     for (p, (_, st)) in members_stage.members.iter().zip(&mstates) {
@@ -727,7 +751,10 @@ pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collec
             c.missing.push(format!("{} ({})", p.label, st.describe()));
         }
     }
-    if mstates.iter().any(|(_, s)| matches!(s, State::Interrupted(_) | State::NotStarted)) {
+    if mstates
+        .iter()
+        .any(|(_, s)| matches!(s, State::Interrupted(_) | State::NotStarted))
+    {
         c.next.push(format!(
             "submit the members again to run the rest: {}",
             sf.submit_script(MEMBERS).display()
@@ -747,7 +774,10 @@ pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collec
             let tm = twin_members(&tw)?;
             let planned_same = plan.stages.iter().find(|s| s.name == TWINS).filter(|s| {
                 s.members.len() == tm.len()
-                    && s.members.iter().zip(&tm).all(|(p, m)| p.dir_name == m.dir_name)
+                    && s.members
+                        .iter()
+                        .zip(&tm)
+                        .all(|(p, m)| p.dir_name == m.dir_name)
             });
             let stage = match planned_same {
                 Some(s) => s.clone(),
@@ -810,7 +840,8 @@ pub fn collect(out: &Path, allow_incomplete: bool, quiet: bool) -> Result<Collec
         .count();
     c.runs = rows.len() + twin_rows.len();
     c.report = Some(
-        report::write(out, &rows, &ens, &twin_rows, &notes, &c.missing).map_err(SweepError::Output)?,
+        report::write(out, &rows, &ens, &twin_rows, &notes, &c.missing)
+            .map_err(SweepError::Output)?,
     );
     Ok(c)
 }
@@ -834,10 +865,18 @@ mod tests {
         assert_eq!(slurm_time(1530), "1-01:30:00");
         let mut bad = o.clone();
         bad.time_factor = 0.5;
-        assert!(bad.validate().unwrap_err().to_string().contains("--time-factor 0.5"));
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("--time-factor 0.5"));
         let mut bad = o.clone();
         bad.partition = Some("a b".into());
-        assert!(bad.validate().unwrap_err().to_string().contains("--partition"));
+        assert!(bad
+            .validate()
+            .unwrap_err()
+            .to_string()
+            .contains("--partition"));
         let mut bad = o;
         bad.sbatch = vec!["qos=x".into()];
         assert!(bad.validate().unwrap_err().to_string().contains("--sbatch"));

@@ -656,11 +656,17 @@ fn tau_plots(
     ] {
         let (xn, on) = (greek(xname), greek(oname));
         let mut plot = Plot::new(
-            format!("kτ_{s} against {xn}, {} (markers: runs; dashed: bilinear fit, eq. 4.{})", e.short, if s == "s" { 5 } else { 6 }),
+            format!(
+                "kτ_{s} against {xn}, {} (markers: runs; dashed: bilinear fit, eq. 4.{})",
+                e.short,
+                if s == "s" { 5 } else { 6 }
+            ),
             xn,
             format!("kτ_{s}"),
         )
-        .caption(caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>()));
+        .caption(caption(
+            &e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>(),
+        ));
         for (gk, (o, mut pts)) in by(key, other).into_iter().enumerate() {
             pts.sort_by(|a, b| a.0.total_cmp(&b.0));
             let ov = o as Real / 1e6;
@@ -734,12 +740,19 @@ fn fig6_fig7(
     };
     let cap = caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>());
     let mut p6 = Plot::new(
-        format!("Fig. 6: kτ_{s} against V and V* = V + (a/b)η (eq. 4.7), {}", e.short),
+        format!(
+            "Fig. 6: kτ_{s} against V and V* = V + (a/b)η (eq. 4.7), {}",
+            e.short
+        ),
         "V (squares), V* (triangles; twins: diamonds, crosses)",
         format!("kτ_{s}"),
     )
     .caption(cap.clone())
-    .with(Series::line_points("η = 0: kτ against V", squares_v).marker(Marker::Square).color(0))
+    .with(
+        Series::line_points("η = 0: kτ against V", squares_v)
+            .marker(Marker::Square)
+            .color(0),
+    )
     .with(
         Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v)
             .marker(Marker::Triangle)
@@ -747,7 +760,12 @@ fn fig6_fig7(
     );
     for (def, name, m, c) in [
         ("eta", "elastic twins at V* (fit in η)", Marker::Diamond, 2),
-        ("eta_a", "elastic twins at V* (fit in η_a = Vη)", Marker::Cross, 3),
+        (
+            "eta_a",
+            "elastic twins at V* (fit in η_a = Vη)",
+            Marker::Cross,
+            3,
+        ),
     ] {
         let pts = twin_pts(def);
         if !pts.is_empty() {
@@ -758,7 +776,10 @@ fn fig6_fig7(
     p6.write_svg(&out.join(&file6))?;
     let file7 = format!("ensemble{gi}_fig7_tau_{s}.svg");
     Plot::new(
-        format!("Fig. 7: kτ_{s} against η and η* = (b/a)(V − V_0) (eq. 4.8), {}", e.short),
+        format!(
+            "Fig. 7: kτ_{s} against η and η* = (b/a)(V − V_0) (eq. 4.8), {}",
+            e.short
+        ),
         "η (squares), η* (triangles)",
         format!("kτ_{s}"),
     )
@@ -962,17 +983,31 @@ fn fig8_fig9(md: &mut String, out: &Path, rows: &[Row]) -> Result<(), String> {
             let file = format!("{fig}_equal_tau_{}_{q}.svg", which.sub());
             let (title, yl) = if theta {
                 (
-                    format!("{fign}: inclination θ of the two runs whose kτ_{} differ by {:.1} %", which.sub(), 100.0 * rel),
+                    format!(
+                        "{fign}: inclination θ of the two runs whose kτ_{} differ by {:.1} %",
+                        which.sub(),
+                        100.0 * rel
+                    ),
                     "θ (radians)".to_string(),
                 )
             } else {
                 (
-                    format!("{fign}: D_xy/{amp} of the two runs whose kτ_{} differ by {:.1} %", which.sub(), 100.0 * rel),
+                    format!(
+                        "{fign}: D_xy/{amp} of the two runs whose kτ_{} differ by {:.1} %",
+                        which.sub(),
+                        100.0 * rel
+                    ),
                     format!("D_xy / {amp}"),
                 )
             };
             let name = |r: &Row, t: &Time| {
-                format!("{} ({amp} = {:.3}, kτ_{} = {:.3})", greek(&r.label), t.amplitude, which.sub(), t.k_tau)
+                format!(
+                    "{} ({amp} = {:.3}, kτ_{} = {:.3})",
+                    greek(&r.label),
+                    t.amplitude,
+                    which.sub(),
+                    t.k_tau
+                )
             };
             Plot::new(title, xl, yl)
                 .caption(format!(
