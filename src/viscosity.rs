@@ -97,7 +97,11 @@ impl ViscosityField {
         let g = self.grid;
         let plane = g.nx * g.ny;
         let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
-        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let normals = Normals {
+            neighbours,
+            face: &self.face_normal,
+            vertex: &self.vertex_normal,
+        };
         let balls = &self.balls;
         self.distance
             .par_chunks_mut(plane * SLAB)
@@ -178,15 +182,7 @@ impl ViscosityField {
                                     if dist[n].is_infinite() {
                                         touched.push(n as u32);
                                     }
-                                    let pn = pseudo_normal(
-                                        t,
-                                        feature,
-                                        tri,
-                                        neighbours,
-                                        face_normal,
-                                        vertex_normal,
-                                    );
-                                    dist[n] = if (p - cp).dot(&pn) >= 0.0 { d } else { -d };
+                                    dist[n] = normals.signed(t, tri, feature, &p, &cp, d);
                                 }
                             }
                         }
@@ -305,7 +301,11 @@ impl ViscosityField {
         let g = self.grid;
         let plane = g.nx * g.ny;
         let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
-        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let normals = Normals {
+            neighbours,
+            face: &self.face_normal,
+            vertex: &self.vertex_normal,
+        };
         let balls = &self.balls;
         // Nodes farther than this from a triangle need neither its distance nor a candidate
         // list: d ≥ reach > BAND + TRACK_BAND_MARGIN + TRACK_CANDIDATE_MARGIN.
@@ -377,15 +377,7 @@ impl ViscosityField {
                                     if best.is_infinite() {
                                         touched.push(n as u32);
                                     }
-                                    let pn = pseudo_normal(
-                                        t,
-                                        feature,
-                                        tri,
-                                        neighbours,
-                                        face_normal,
-                                        vertex_normal,
-                                    );
-                                    dist[n] = if (p - cp).dot(&pn) >= 0.0 { d } else { -d };
+                                    dist[n] = normals.signed(t, tri, feature, &p, &cp, d);
                                 }
                             }
                         }
@@ -460,7 +452,11 @@ impl ViscosityField {
             touched.clear();
         }
         let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
-        let (face_normal, vertex_normal) = (&self.face_normal, &self.vertex_normal);
+        let normals = Normals {
+            neighbours,
+            face: &self.face_normal,
+            vertex: &self.vertex_normal,
+        };
         let BandTracker {
             nodes,
             start,
@@ -516,20 +512,8 @@ impl ViscosityField {
                     }
                 }
                 let t = cands[best_k] as usize;
-                let pn = pseudo_normal(
-                    t,
-                    feature,
-                    &triangles[t],
-                    neighbours,
-                    face_normal,
-                    vertex_normal,
-                );
                 *out = (
-                    if (p - cp).dot(&pn) >= 0.0 {
-                        best
-                    } else {
-                        -best
-                    },
+                    normals.signed(t, &triangles[t], feature, &p, &cp, best),
                     best_k as u32,
                 );
             });
@@ -638,6 +622,36 @@ impl BandTracker {
     /// Nodes tracked and candidate triangles over them (after the last full pass).
     pub fn sizes(&self) -> (usize, usize) {
         (self.nodes.len(), self.candidates.len())
+    }
+}
+
+/// The mesh's angle-weighted pseudo-normals: what gives a distance its sign.
+#[derive(Clone, Copy)]
+struct Normals<'a> {
+    neighbours: &'a [[u32; 3]],
+    face: &'a [Vector3<Real>],
+    vertex: &'a [Vector3<Real>],
+}
+
+impl Normals<'_> {
+    /// `d` = |p − cp| with the sign of (p − cp)·n, n the pseudo-normal of the feature of
+    /// triangle `t` closest to `p` (positive outside).
+    #[inline(always)]
+    fn signed(
+        &self,
+        t: usize,
+        tri: &[u32; 3],
+        feature: Feature,
+        p: &Vector3<Real>,
+        cp: &Vector3<Real>,
+        d: Real,
+    ) -> Real {
+        let n = pseudo_normal(t, feature, tri, self.neighbours, self.face, self.vertex);
+        if (p - cp).dot(&n) >= 0.0 {
+            d
+        } else {
+            -d
+        }
     }
 }
 
