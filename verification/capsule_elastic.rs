@@ -37,9 +37,13 @@ fn rp1998(ca: f64) -> Vec<(f64, f64)> {
     reference_curve(&format!("rp1998_nh_lambda1_ca{ca}.csv"))
 }
 
-/// Runs the four capillary numbers; returns (Ca, D at the end, R&P at the same kt, max curve
-/// difference over the reference points up to the end).
-fn compare(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<(f64, f64, f64, f64)> {
+/// One capillary number: (Ca, D at the end, R&P at the same kt, max curve difference over the
+/// reference points up to the end, the run's D(kt)).
+type Row = (f64, f64, f64, f64, Vec<(f64, f64)>);
+
+/// Runs the four capillary numbers to `kt`; the curve difference is taken over the reference
+/// points up to `window`.
+fn compare(radius: f64, level: u32, tau: f64, kt: f64, window: f64, tier: &str) -> Vec<Row> {
     let mut plot = Plot::new(
         format!("Elastic capsule vs Ramanujan & Pozrikidis 1998, radius correction on ({tier}: a = {radius}, level {level}, tau = {tau})"),
         "kt",
@@ -55,14 +59,14 @@ fn compare(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<(f64, 
         let d_ref = interp(&reference, end);
         let max_diff = reference
             .iter()
-            .filter(|(t, _)| *t <= end)
+            .filter(|(t, _)| *t <= end.min(window))
             .map(|(t, d)| (interp(&run, *t) - d).abs())
             .fold(0.0, f64::max);
         eprintln!("{tier} Ca {ca}: D(kt={end:.2}) = {d_end:.4}, R&P {d_ref:.4}, max curve diff {max_diff:.4}");
         plot = plot
-            .with(Series::line(format!("this code, Ca = {ca}"), run))
+            .with(Series::line(format!("this code, Ca = {ca}"), run.clone()))
             .with(Series::points(format!("R&P 1998, Ca = {ca}"), reference));
-        rows.push((ca, d_end, d_ref, max_diff));
+        rows.push((ca, d_end, d_ref, max_diff, run));
     }
     plot.write_svg(&out_dir("capsule_elastic").join(format!("d_xy_{tier}.svg")))
         .unwrap();
@@ -79,14 +83,15 @@ fn elastic_capsule_quick() {
     let reference = rp1998(0.05);
     let kt_ref = reference.last().unwrap().0;
     let d_rp = interp(&reference, kt_ref);
+    // The four curves at a = 5 to kt = 5; their Ca = 0.05 run is the ladder's a = 5.
+    let rows = compare(5.0, 3, 2.0, 5.0, 4.0, "quick");
+    assert_eq!(rows[1].0, 0.05);
     let radii = [4.0, 5.0, 6.0];
-    let d: Vec<f64> = radii
-        .iter()
-        .map(|&a| {
-            let (_, samples) = run_scene(&scene(0.05, a, 3, 2.0, 5.0), 0.05);
-            interp(&d_curve(&samples), kt_ref)
-        })
-        .collect();
+    let at = |a: f64| {
+        let (_, samples) = run_scene(&scene(0.05, a, 3, 2.0, 5.0), 0.05);
+        interp(&d_curve(&samples), kt_ref)
+    };
+    let d = [at(4.0), interp(&rows[1].4, kt_ref), at(6.0)];
     let r = richardson([1.0 / 4.0, 1.0 / 5.0, 1.0 / 6.0], [d[0], d[1], d[2]])
         .expect("the corrected D converges monotonically in a");
     eprintln!(
@@ -106,8 +111,7 @@ fn elastic_capsule_quick() {
         r.d_extrapolated
     );
     // The four curves at a = 5 with the correction.
-    let rows = compare(5.0, 3, 2.0, 4.0, "quick");
-    for &(ca, _, _, max_diff) in &rows {
+    for &(ca, _, _, max_diff, _) in &rows {
         assert!(
             max_diff < MAX_CURVE_DIFF,
             "Ca {ca}: curve differs by {max_diff:.4}"
@@ -128,15 +132,17 @@ fn elastic_capsule_quick() {
 
 /// Measured largest |D − D_R&P| over the digitised points up to kt = 4 at a = 5 with the
 /// correction: 0.0084, 0.0087, 0.0113, 0.0161 for Ca = 0.025, 0.05, 0.1, 0.2 (the paper's method
-/// at a = 6 gave 0.019, 0.025, 0.015, 0.017 against a bound of 0.03); bound 0.02. Late D at
-/// kt = 4: 0.1600, 0.2676, 0.3742, 0.4899 against 0.1499, 0.2613, 0.3857, 0.5063.
+/// at a = 6 gave 0.019, 0.025, 0.015, 0.017 against a bound of 0.03); bound 0.02. The runs go
+/// on to kt = 5 (the ladder's strain); over kt ≤ 5 the Ca = 0.2 difference grows to 0.0227 (D
+/// falls to 0.4802 while R&P stays at 0.503), so the window stays the measured kt ≤ 4. Late D
+/// at kt = 5: 0.1591, 0.2672, 0.3741, 0.4802 against 0.1499, 0.2612, 0.3852, 0.5030.
 const MAX_CURVE_DIFF: f64 = 0.02;
 
 #[test]
 #[ignore = "full tier: the paper's resolution, about half an hour per capillary number"]
 fn elastic_capsule_full() {
-    let rows = compare(12.5, 4, 2.0, 5.0, "full");
-    for &(ca, d, d_ref, _) in &rows {
+    let rows = compare(12.5, 4, 2.0, 5.0, 5.0, "full");
+    for &(ca, d, d_ref, _, _) in &rows {
         assert!(
             (d - d_ref).abs() <= LITERATURE_SPREAD,
             "Ca {ca}: D {d:.4} vs R&P {d_ref:.4}"
