@@ -15,7 +15,7 @@
 //! 1–5 scales with the capsule, not with the lattice. Interpolation uses u = (j + F/2)/ρ with
 //! the force spread in the previous step.
 
-use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4};
+use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4, Roma3};
 use crate::lbm::{rate_of_viscosity, Lattice};
 use crate::membrane::{Membrane, MembraneError, Mesh};
 use crate::viscosity::{BandTracker, ViscosityField, BAND};
@@ -31,6 +31,9 @@ pub enum KernelChoice {
     Cosine,
     /// Peskin's standard 4-point kernel.
     Peskin4,
+    /// Roma, Peskin & Berger's 3-point kernel (support 3 spacings instead of 4): not the
+    /// paper's; offered to measure how the kernel's width enters the capsule's answers.
+    Roma3,
 }
 
 /// A box of lattice nodes: `origin` may be negative or past the end (it wraps periodically in
@@ -304,6 +307,7 @@ impl Coupling {
             KernelChoice::Peskin4 => {
                 ibm::mark_support::<Peskin4>(&g, &self.local, &mut self.support)
             }
+            KernelChoice::Roma3 => ibm::mark_support::<Roma3>(&g, &self.local, &mut self.support),
         }
         {
             let [ux, uy, uz] = &mut self.u_box;
@@ -316,6 +320,9 @@ impl Coupling {
             }
             KernelChoice::Peskin4 => {
                 ibm::interpolate::<Peskin4>(&g, u, &self.local, &mut capsule.velocities)
+            }
+            KernelChoice::Roma3 => {
+                ibm::interpolate::<Roma3>(&g, u, &self.local, &mut capsule.velocities)
             }
         }
         Ok(())
@@ -354,6 +361,9 @@ impl Coupling {
             }
             KernelChoice::Peskin4 => {
                 spread_with::<Peskin4>(&g, &self.local, &capsule.forces, [fx, fy, fz])
+            }
+            KernelChoice::Roma3 => {
+                spread_with::<Roma3>(&g, &self.local, &capsule.forces, [fx, fy, fz])
             }
         }
         let fb = &self.f_box;

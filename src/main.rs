@@ -52,6 +52,10 @@ enum Cmd {
         /// (`tradeoff`: from `OUT/tradeoff.json`).
         #[arg(long)]
         replot: bool,
+        /// `ladders` only: leave out the radii above this one (a first pass of a long study;
+        /// a second invocation without it reuses every finished run).
+        #[arg(long)]
+        max_radius: Option<f64>,
     },
     /// Runs an ensemble (the sweep file names a base scene and the keys to vary) several runs
     /// at a time, then fits and reports (paper §4: Table 1, Figs. 5-9) into the output folder.
@@ -208,7 +212,8 @@ fn main() {
             out,
             quiet,
             replot: false,
-        } => report(what, &tier, out, quiet),
+            max_radius,
+        } => report(what, &tier, out, quiet, max_radius),
         Cmd::Report {
             what,
             out,
@@ -369,6 +374,9 @@ enum Report {
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
     Bias,
+    /// Resolution ladders of D, θ, kτ_s and kτ_r (elastic Ca = 0.05 and 0.2, V = 5, η = 10)
+    /// with observed orders, Richardson limits and grid convergence indices.
+    Ladders,
 }
 
 impl Report {
@@ -379,11 +387,18 @@ impl Report {
             Report::Extremes => "extremes",
             Report::HydrodynamicRadius => "hydrodynamic_radius",
             Report::Bias => "bias",
+            Report::Ladders => "ladders",
         }
     }
 }
 
-fn report(what: Report, tier: &str, out: Option<PathBuf>, quiet: bool) -> Result<(), String> {
+fn report(
+    what: Report,
+    tier: &str,
+    out: Option<PathBuf>,
+    quiet: bool,
+    max_radius: Option<f64>,
+) -> Result<(), String> {
     use capsule_lbm::app::convergence::{self, Tier};
     let tier = match tier {
         "quick" => Tier::Quick,
@@ -444,6 +459,15 @@ fn report(what: Report, tier: &str, out: Option<PathBuf>, quiet: bool) -> Result
                 "{} runs; report: {}",
                 ms.len(),
                 out.join("hydrodynamic_radius.md").display()
+            );
+            Ok(())
+        }
+        Report::Ladders => {
+            let s = capsule_lbm::app::ladders::report(out, tier == Tier::Full, max_radius, quiet)?;
+            println!(
+                "{} runs; report: {}",
+                s.runs.len(),
+                out.join("ladders.md").display()
             );
             Ok(())
         }

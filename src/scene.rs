@@ -140,7 +140,7 @@ pub struct NumericsSection {
     pub tau: Real,
     /// Body-force scheme: `paper` (Lallemand–Luo, eqs. 2.2–2.3, default) or `guo`.
     pub forcing: String,
-    /// Immersed-boundary delta kernel: `cosine` (eq. 2.5, default) or `peskin4`.
+    /// Immersed-boundary delta kernel: `cosine` (eq. 2.5, default), `peskin4`, or `roma3` (3-point; a diagnostic of the kernel width, not the paper's).
     pub kernel: String,
     /// Curvature estimate of the bending force: `quartic` (a quartic fit over the two ring,
     /// default: the force converges at second order) or `quadratic` (the paper's one-ring
@@ -357,9 +357,10 @@ fn choice<T: Copy>(field: &str, value: &str, options: &[(&str, T)]) -> Result<T,
 /// `numerics.forcing`.
 const FORCINGS: [(&str, Forcing); 2] = [("paper", Forcing::LallemandLuo), ("guo", Forcing::Guo)];
 /// `numerics.kernel`.
-const KERNELS: [(&str, KernelChoice); 2] = [
+const KERNELS: [(&str, KernelChoice); 3] = [
     ("cosine", KernelChoice::Cosine),
     ("peskin4", KernelChoice::Peskin4),
+    ("roma3", KernelChoice::Roma3),
 ];
 /// `numerics.curvature_fit`.
 const CURVATURE_FITS: [(&str, CurvatureFit); 2] = [

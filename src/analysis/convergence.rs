@@ -63,6 +63,67 @@ pub fn observed_order(h: &[Real], err: &[Real]) -> Real {
     log_log_fit(h, err).1
 }
 
+/// The grid convergence index of the finest of three runs (Celik et al. 2008, J. Fluids Eng.
+/// 130:078001, the ASME procedure for non-uniform refinement ratios): the apparent order p
+/// from the fixed-point iteration of their eqs. 3–5, the extrapolated value, and the
+/// fine-grid index GCI = F_s |(φ₁ − φ₂)/φ₁| / (r₂₁^p − 1) with the safety factor F_s = 1.25.
+#[derive(Clone, Debug, Serialize, serde::Deserialize, PartialEq)]
+pub struct Gci {
+    /// The apparent order p.
+    pub order: Real,
+    /// The extrapolated value φ_ext.
+    pub extrapolated: Real,
+    /// GCI of the finest run, relative: the exact value lies within φ₁(1 ± gci) with the
+    /// procedure's ~95 % confidence when the runs are in the asymptotic range.
+    pub gci: Real,
+    /// The asymptotic-range check GCI₃₂ / (r₂₁^p GCI₂₁), ≈ 1 in the asymptotic range.
+    pub asymptotic_ratio: Real,
+    /// Whether the two differences change sign (oscillatory convergence: p and the limit are
+    /// then not to be trusted; Celik et al. report |ε₃₂/ε₂₁| in its place).
+    pub oscillatory: bool,
+}
+
+/// [`Gci`] of three runs, `h` from coarse to fine (h₃ > h₂ > h₁, any ratios), values `phi` in
+/// the same order. `None` when two values are equal or the iteration does not settle.
+pub fn gci(h: [Real; 3], phi: [Real; 3]) -> Option<Gci> {
+    const FS: Real = 1.25;
+    let ([h3, h2, h1], [p3, p2, p1]) = (h, phi);
+    let (r21, r32) = (h2 / h1, h3 / h2);
+    let (e21, e32) = (p2 - p1, p3 - p2);
+    if e21 == 0.0 || e32 == 0.0 {
+        return None;
+    }
+    let s = (e32 / e21).signum();
+    let mut p = ((e32 / e21).abs().ln() / r21.ln()).abs();
+    let mut settled = false;
+    for _ in 0..500 {
+        let q = ((r21.powf(p) - s) / (r32.powf(p) - s)).ln();
+        let next = ((e32 / e21).abs().ln() + q).abs() / r21.ln();
+        if !next.is_finite() {
+            return None;
+        }
+        if (next - p).abs() < 1e-12 {
+            p = next;
+            settled = true;
+            break;
+        }
+        p = next;
+    }
+    if !settled || p <= 0.0 {
+        return None;
+    }
+    let extrapolated = (r21.powf(p) * p1 - p2) / (r21.powf(p) - 1.0);
+    let gci21 = FS * (e21 / p1).abs() / (r21.powf(p) - 1.0);
+    let gci32 = FS * (e32 / p2).abs() / (r32.powf(p) - 1.0);
+    Some(Gci {
+        order: p,
+        extrapolated,
+        gci: gci21,
+        asymptotic_ratio: gci32 / (r21.powf(p) * gci21),
+        oscillatory: s < 0.0,
+    })
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -83,5 +144,21 @@ mod tests {
         let (c, p) = log_log_fit(&h, &e);
         assert!((p - 2.0).abs() < 1e-12 && (c - 3.0).abs() < 1e-12);
         assert!((observed_order(&h, &e) - 2.0).abs() < 1e-12);
+    }
+    #[test]
+    fn gci_recovers_order_and_limit_of_an_exact_power_law() {
+        // φ = 0.3 + 0.8 h^1.5 on h = 1/5, 1/6, 1/8 (the ladders' radii): p and φ_ext exact.
+        let h = [1.0 / 5.0, 1.0 / 6.0, 1.0 / 8.0];
+        let phi = h.map(|x: Real| 0.3 + 0.8 * x.powf(1.5));
+        let g = gci(h, phi).unwrap();
+        assert!((g.order - 1.5).abs() < 1e-9, "{g:?}");
+        assert!((g.extrapolated - 0.3).abs() < 1e-12, "{g:?}");
+        assert!(!g.oscillatory);
+        // The fine-grid error is inside the index (F_s = 1.25 > 1).
+        assert!((phi[2] - 0.3).abs() / phi[2] < g.gci);
+        // GCI₃₂ / (r₂₁^p GCI₂₁) = φ₁/φ₂ for an exact power law.
+        assert!((g.asymptotic_ratio - phi[2] / phi[1]).abs() < 1e-9);
+        // Oscillating values are flagged.
+        assert!(gci(h, [0.30, 0.31, 0.305]).is_none_or(|g| g.oscillatory));
     }
 }

@@ -267,7 +267,7 @@ fn rp1998(ca: Real) -> Option<Vec<(Real, Real)>> {
         .map(|(_, c)| c)
 }
 
-fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
+pub(crate) fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
     let folder = RunFolder::new(dir.join(&m.dir_name));
     let p = folder.summary();
     let v: serde_json::Value = serde_json::from_str(

@@ -3,7 +3,8 @@
 //! runs and its paper-§4 report ([`ensemble`]), the lattice-only demo ([`poiseuille`]), and
 //! the studies built from runs: mesh and lattice convergence ([`convergence`], paper
 //! Fig. 3), the speed–accuracy map ([`tradeoff`]) and the corners of the parameter space
-//! ([`extremes`]).
+//! ([`extremes`]), the error budget against the published answer ([`bias`]) and the
+//! resolution ladders ([`ladders`]).
 //!
 //! This layer sits on top: it calls the physics library (`lbm`, `ibm`, `membrane`,
 //! `viscosity`, `coupling`, `sim`, `analysis`) and the leaves (`io`, `report`); nothing below
@@ -15,6 +16,7 @@ pub mod convergence;
 pub mod ensemble;
 pub mod extremes;
 pub mod hydrodynamic_radius;
+pub mod ladders;
 pub mod poiseuille;
 pub mod resources;
 pub mod run;

@@ -9,11 +9,12 @@
 
 use crate::Real;
 
-/// δ = a_h − a of a kernel, by its scene name (`cosine`, `peskin4`), in lattice units.
+/// δ = a_h − a of a kernel, by its scene name (`cosine`, `peskin4`, `roma3`), in lattice units.
 pub fn radius_offset(kernel: &str) -> Option<Real> {
     match kernel {
         "cosine" => Some(COSINE_OFFSET),
         "peskin4" => Some(PESKIN4_OFFSET),
+        "roma3" => Some(ROMA3_OFFSET),
         _ => None,
     }
 }
@@ -23,6 +24,9 @@ pub fn radius_offset(kernel: &str) -> Option<Real> {
 pub const COSINE_OFFSET: Real = 0.492;
 /// Peskin's 4-point kernel: 0.510, 0.491, 0.4816, 0.4865 at a = 4, 6, 8, 12 (mean 0.492).
 pub const PESKIN4_OFFSET: Real = 0.492;
+/// Roma, Peskin & Berger's 3-point kernel: 0.3993, 0.3882, 0.3823 at a = 4, 6, 8 (mean 0.390,
+/// spread ±0.009): the narrower kernel's sphere is hydrodynamically larger by less.
+pub const ROMA3_OFFSET: Real = 0.390;
 
 /// The marker radius whose hydrodynamic radius is `a` under `correction` (`none`:
 /// the paper's, the markers at a; `hydrodynamic`: at a − δ(kernel)).

@@ -1,0 +1,496 @@
+//! `capsule report ladders`: resolution ladders of the capsule's four answers (issue 13,
+//! item 4): D and θ at the stop of the shear, kτ_s and kτ_r (eqs. 4.1–4.2), over the capsule
+//! radius a in lattice units, with the observed order, the Richardson limit and the grid
+//! convergence index of the finest run (Celik et al. 2008, [`crate::analysis::convergence::gci`]).
+//!
+//! Four cases, the paper's box 10a × 10a × 8a, Re = 0.05, τ = 2, the cosine kernel, mesh level
+//! 3 at every radius (so the ladder refines the lattice only; the mesh's own part was measured
+//! in `reports/bias/`: −0.0003 in D at a = 8), with the radius correction of the default scene
+//! (markers at a − δ, δ from `reports/hydrodynamic_radius/`):
+//!
+//! - elastic, Ca = 0.05, V = 1 (the runs of `reports/bias/`'s radius ladder; a = 10 added);
+//! - elastic, Ca = 0.2, V = 1;
+//! - viscosity ratio V = 5, Ca = 0.05;
+//! - membrane viscosity η = 10 with G = 50 (standard linear solid), Ca = 0.05: the paper's
+//!   Fig. 3 case.
+//!
+//! Beside the fitted times the recovery's local decay time over an early and a late window is
+//! tabulated (−Δt / Δln D): a single exponential has them equal, and where they differ the
+//! resolution dependence of kτ_r can be placed in time.
+
+use crate::analysis::convergence::{gci, richardson, Gci};
+use crate::app::bias;
+use crate::app::ensemble::{self, Member, Status};
+use crate::io::{timeseries, RunFolder};
+use crate::Real;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// One physical case of the study.
+#[derive(Clone, Debug)]
+struct Case {
+    name: &'static str,
+    ca: Real,
+    v: Real,
+    eta: Real,
+    /// Material-time ratio G of the standard linear solid (only read when η > 0).
+    g: Real,
+    /// The immersed-boundary kernel (`numerics.kernel`).
+    kernel: &'static str,
+    shear_kt: Real,
+    recovery_kt: Real,
+    radii: Vec<Real>,
+}
+
+fn cases(full: bool) -> Vec<Case> {
+    let c = |name, ca, v, eta, shear_kt, recovery_kt, radii: &[Real]| Case {
+        name,
+        ca,
+        v,
+        eta,
+        g: 50.0,
+        kernel: "cosine",
+        shear_kt,
+        recovery_kt,
+        radii: radii.to_vec(),
+    };
+    if full {
+        // Recovery ≈ 5 kτ_r of Table 1's a = 4 fits (0.8, 3.1, 2.0, 1.4): D falls below 1 %.
+        vec![
+            c(
+                "elastic Ca=0.05",
+                0.05,
+                1.0,
+                0.0,
+                5.0,
+                4.0,
+                &[4.0, 5.0, 6.0, 8.0, 10.0],
+            ),
+            c(
+                "elastic Ca=0.2",
+                0.2,
+                1.0,
+                0.0,
+                5.0,
+                16.0,
+                &[4.0, 5.0, 6.0, 8.0],
+            ),
+            c(
+                "V=5 Ca=0.05",
+                0.05,
+                5.0,
+                0.0,
+                8.0,
+                10.0,
+                &[4.0, 5.0, 6.0, 8.0],
+            ),
+            c(
+                "eta=10 G=50 Ca=0.05",
+                0.05,
+                1.0,
+                10.0,
+                8.0,
+                8.0,
+                &[4.0, 5.0, 6.0, 8.0],
+            ),
+            // The kernel-width test: the 3-point kernel at 3/4 of the cosine's radii.
+            Case {
+                kernel: "roma3",
+                ..c(
+                    "elastic Ca=0.05 roma3",
+                    0.05,
+                    1.0,
+                    0.0,
+                    5.0,
+                    4.0,
+                    &[3.0, 3.75, 4.0, 4.5, 5.0, 6.0, 8.0],
+                )
+            },
+        ]
+    } else {
+        vec![
+            c(
+                "elastic Ca=0.05",
+                0.05,
+                1.0,
+                0.0,
+                2.0,
+                1.5,
+                &[3.0, 3.5, 4.0],
+            ),
+            c(
+                "eta=10 G=50 Ca=0.05",
+                0.05,
+                1.0,
+                10.0,
+                2.0,
+                1.5,
+                &[3.0, 3.5, 4.0],
+            ),
+        ]
+    }
+}
+
+/// The case's scene at radius `a`. The elastic Ca = 0.05 scene is written exactly as
+/// `capsule report bias` writes it, so that study's runs are reused when copied in.
+fn scene(c: &Case, a: Real, level: u32) -> Result<toml::Table, String> {
+    let (ca, shear, recovery) = (c.ca, c.shear_kt, c.recovery_kt);
+    let mut text = format!(
+        "[capsule]\nradius = {a:?}\nmesh_level = {level}\n[physics]\nCa = {ca:?}\n[protocol]\nshear_kt = {shear:?}\nrecovery_kt = {recovery:?}\n[numerics]\ntau = 2.0\nradius_correction = \"hydrodynamic\"\n[output]\ncheckpoint_every_kt = 1.0\n"
+    );
+    if c.v != 1.0 {
+        text = text.replace("[physics]\n", &format!("[physics]\nV = {:?}\n", c.v));
+    }
+    if c.kernel != "cosine" {
+        text = text.replace(
+            "[numerics]\n",
+            &format!("[numerics]\nkernel = \"{}\"\n", c.kernel),
+        );
+    }
+    if c.eta > 0.0 {
+        text = text.replace(
+            "[physics]\n",
+            &format!("[physics]\neta = {:?}\nG = {:?}\n", c.eta, c.g),
+        );
+    }
+    toml::from_str(&text).map_err(|e| format!("{}: {e}", c.name))
+}
+
+fn label(c: &Case, a: Real) -> String {
+    if c.name == "elastic Ca=0.05" {
+        format!("a={a} Ca=0.05 hydrodynamic")
+    } else if c.name == "elastic Ca=0.05 roma3" {
+        format!("a={a} Ca=0.05 hydrodynamic roma3")
+    } else {
+        format!("a={a} {}", c.name)
+    }
+}
+
+/// Every run, cheapest radii first across the cases (the answers that are ready soonest),
+/// then each larger radius.
+fn members(cs: &[Case], level: u32) -> Result<Vec<(usize, Member)>, String> {
+    let mut radii: Vec<Real> = cs.iter().flat_map(|c| c.radii.clone()).collect();
+    radii.sort_by(|a, b| a.total_cmp(b));
+    radii.dedup();
+    let mut v = Vec::new();
+    for a in radii {
+        for (i, c) in cs.iter().enumerate() {
+            if c.radii.contains(&a) {
+                let m = ensemble::member(label(c, a), &scene(c, a, level)?)
+                    .map_err(|e| e.to_string())?;
+                v.push((i, m));
+            }
+        }
+    }
+    Ok(v)
+}
+
+/// One run's answers.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct LadderRun {
+    /// The case's name.
+    pub case: String,
+    /// Capsule radius a in lattice units.
+    pub radius: Real,
+    /// D, θ at the stop, the fitted kτ_s and kτ_r, and R&P's comparison (elastic V = 1 only).
+    pub run: bias::BiasRun,
+    /// Local decay time of D in the recovery, −Δt/Δln D (in kt), over kt ∈ [0, 0.5] and over
+    /// [1, 2] after the stop.
+    pub decay_early: Option<Real>,
+    /// See `decay_early`.
+    pub decay_late: Option<Real>,
+}
+
+/// A quantity's ladder: its values, the Richardson fit and the GCI through the three largest
+/// radii, and the same through the three below them where there are four or more.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Ladder {
+    /// The case's name.
+    pub case: String,
+    /// `D`, `theta`, `k tau_s`, `k tau_r`, `D - R&P`, ….
+    pub quantity: String,
+    /// (a, value) from the smallest radius up.
+    pub values: Vec<(Real, Real)>,
+    /// Richardson's order and limit through the three largest radii.
+    pub order: Option<Real>,
+    /// See `order`.
+    pub limit: Option<Real>,
+    /// The GCI procedure through the three largest radii.
+    pub gci: Option<Gci>,
+    /// The GCI procedure through the three radii below the largest (a check of the order).
+    pub gci_coarser: Option<Gci>,
+}
+
+/// What `ladders.json` holds.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Study {
+    /// `quick` or `full`.
+    pub tier: String,
+    /// Every run.
+    pub runs: Vec<LadderRun>,
+    /// Every quantity's ladder.
+    pub ladders: Vec<Ladder>,
+}
+
+/// −Δt / Δln D between `t1` and `t2` after the stop of the shear.
+fn decay(rec: &[(Real, Real)], t1: Real, t2: Real) -> Option<Real> {
+    let at = |t: Real| {
+        rec.iter()
+            .min_by(|x, y| (x.0 - t).abs().total_cmp(&(y.0 - t).abs()))
+            .filter(|x| (x.0 - t).abs() < 0.05)
+            .map(|x| x.1)
+    };
+    let (d1, d2) = (at(t1)?, at(t2)?);
+    (d1 > 0.0 && d2 > 0.0 && d1 != d2).then(|| (t2 - t1) / (d1 / d2).ln())
+}
+
+fn read(c: &Case, m: &Member, dir: &Path) -> Result<LadderRun, String> {
+    let mut run = bias::read_run(m, dir)?;
+    if c.v != 1.0 || c.eta > 0.0 {
+        // R&P 1998 is the elastic capsule at V = 1: no reference for these cases.
+        (run.kt_ref, run.d_at_ref, run.d_ref) = (None, None, None);
+        (run.kt_p95, run.d_at_p95, run.d_p95) = (None, None, None);
+    }
+    let folder = RunFolder::new(dir.join(&m.dir_name));
+    let rows = timeseries::read_columns(&folder.timeseries(), &["kt", "phase", "D_xy"]);
+    let rec: Vec<(Real, Real)> = rows
+        .iter()
+        .filter(|r| r[1] != "shear")
+        .filter_map(|r| Some((r[0].parse::<Real>().ok()?, r[2].parse::<Real>().ok()?)))
+        .collect();
+    let rec: Vec<(Real, Real)> = match rec.first() {
+        Some(&(k0, _)) => rec.iter().map(|&(k, d)| (k - k0, d)).collect(),
+        None => rec,
+    };
+    Ok(LadderRun {
+        case: c.name.to_string(),
+        radius: m.scene.capsule.radius,
+        run,
+        decay_early: decay(&rec, 0.0, 0.5),
+        decay_late: decay(&rec, 1.0, 2.0),
+    })
+}
+
+fn ladder(case: &str, quantity: &str, values: Vec<(Real, Real)>) -> Ladder {
+    let n = values.len();
+    let three = |k: usize| -> Option<([Real; 3], [Real; 3])> {
+        (n >= k + 3).then(|| {
+            let w = &values[n - 3 - k..n - k];
+            (
+                [1.0 / w[0].0, 1.0 / w[1].0, 1.0 / w[2].0],
+                [w[0].1, w[1].1, w[2].1],
+            )
+        })
+    };
+    let r = three(0).and_then(|(h, d)| richardson(h, d));
+    Ladder {
+        case: case.to_string(),
+        quantity: quantity.to_string(),
+        order: r.as_ref().map(|r| r.order),
+        limit: r.map(|r| r.d_extrapolated),
+        gci: three(0).and_then(|(h, d)| gci(h, d)),
+        gci_coarser: three(1).and_then(|(h, d)| gci(h, d)),
+        values,
+    }
+}
+
+/// Runs (or reuses) the study's runs in `out/runs` and writes `ladders.md` and
+/// `ladders.json`. `max_radius` leaves out the larger radii (a first pass of a long study;
+/// a second invocation without it reuses every finished run).
+pub fn report(
+    out: &Path,
+    full: bool,
+    max_radius: Option<Real>,
+    quiet: bool,
+) -> Result<Study, String> {
+    let level = if full { 3 } else { 2 };
+    let mut cs = cases(full);
+    if let Some(max) = max_radius {
+        for c in &mut cs {
+            c.radii.retain(|&a| a <= max);
+        }
+    }
+    let ms = members(&cs, level)?;
+    let jobs = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2);
+    let dir = ensemble::runs_dir(out);
+    let plain: Vec<Member> = ms.iter().map(|(_, m)| m.clone()).collect();
+    let status = ensemble::run_members(&plain, &dir, jobs, 1, quiet).map_err(|e| e.to_string())?;
+    let mut runs = Vec::new();
+    for ((i, m), st) in ms.iter().zip(&status) {
+        if let Status::Failed(e) = st {
+            return Err(format!("{}: {e}", m.label));
+        }
+        runs.push(read(&cs[*i], m, &dir)?);
+    }
+    let study = analyse(if full { "full" } else { "quick" }, &cs, runs);
+    write(out, &study)?;
+    Ok(study)
+}
+
+type Get = fn(&LadderRun) -> Option<Real>;
+
+const QUANTITIES: [(&str, Get); 5] = [
+    ("D at the stop", |r| Some(r.run.d_stop)),
+    ("theta at the stop", |r| Some(r.run.theta_stop)),
+    ("k tau_s", |r| r.run.k_tau_s),
+    ("k tau_r", |r| r.run.k_tau_r),
+    ("D at R&P's last strain", |r| r.run.d_at_ref),
+];
+
+fn analyse(tier: &str, cs: &[Case], runs: Vec<LadderRun>) -> Study {
+    let mut ladders = Vec::new();
+    for c in cs {
+        let mut lad: Vec<&LadderRun> = runs.iter().filter(|r| r.case == c.name).collect();
+        lad.sort_by(|a, b| a.radius.total_cmp(&b.radius));
+        for (q, get) in QUANTITIES {
+            let values: Vec<(Real, Real)> = lad
+                .iter()
+                .filter_map(|r| get(r).map(|v| (r.radius, v)))
+                .collect();
+            if !values.is_empty() {
+                ladders.push(ladder(c.name, q, values));
+            }
+        }
+    }
+    Study {
+        tier: tier.to_string(),
+        runs,
+        ladders,
+    }
+}
+
+fn opt(x: Option<Real>, digits: usize) -> String {
+    x.map_or("–".into(), |v| format!("{v:.digits$}"))
+}
+
+fn write(out: &Path, s: &Study) -> Result<(), String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let json = serde_json::to_string_pretty(s).map_err(|e| e.to_string())?;
+    std::fs::write(out.join("ladders.json"), json).map_err(|e| e.to_string())?;
+    let mut md = String::new();
+    let _ = writeln!(
+        md,
+        "# Resolution ladders of the capsule's answers ({} tier)\n",
+        s.tier
+    );
+    let _ = writeln!(
+        md,
+        "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), mesh level fixed over each ladder; the radius a refines the lattice only. Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
+        crate::ibm::hydrodynamic::COSINE_OFFSET
+    );
+    let mut case = "";
+    for l in &s.ladders {
+        if l.case != case {
+            case = &l.case;
+            let _ = writeln!(md, "\n## {case}\n");
+            let _ = writeln!(
+                md,
+                "| quantity | values (a: value) | order | limit | GCI at the largest a | p (lower) | asym. | error of the largest a |"
+            );
+            let _ = writeln!(md, "|---|---|---|---|---|---|---|---|");
+        }
+        let vals: Vec<String> = l
+            .values
+            .iter()
+            .map(|(a, v)| format!("{a}: {v:.4}"))
+            .collect();
+        let last = l.values.last().map(|x| x.1);
+        let err = match (l.limit, last) {
+            (Some(lim), Some(v)) => format!("{:+.1} %", 100.0 * (v - lim) / lim),
+            _ => "–".into(),
+        };
+        let (gci_txt, asym) = match &l.gci {
+            Some(g) if !g.oscillatory => (
+                format!(
+                    "{:.1} % (±{:.4})",
+                    100.0 * g.gci,
+                    g.gci * last.unwrap_or(0.0).abs()
+                ),
+                format!("{:.2}", g.asymptotic_ratio),
+            ),
+            Some(_) => ("oscillatory".into(), "–".into()),
+            None => ("–".into(), "–".into()),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} | {} | {} | {} |",
+            l.quantity,
+            vals.join(", "),
+            opt(l.order, 2),
+            opt(l.limit, 4),
+            gci_txt,
+            opt(
+                l.gci_coarser
+                    .as_ref()
+                    .filter(|g| !g.oscillatory)
+                    .map(|g| g.order),
+                2
+            ),
+            asym,
+            err
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## The kernel's width: the 3-point kernel at 3/4 of the radius against the cosine kernel\n\nIf the resolution error is a function of the kernel's support over the radius (4 spacings for the cosine kernel, 3 for Roma's), the 3-point kernel at a' = 3a/4 gives the cosine kernel's answer at a.\n\n| a (cosine) | a' (roma3) | D cosine | D roma3 | kτ_s cosine | kτ_s roma3 | kτ_r cosine | kτ_r roma3 | cell updates roma3 / cosine |\n|---|---|---|---|---|---|---|---|---|"
+    );
+    for c in s.runs.iter().filter(|r| r.case == "elastic Ca=0.05") {
+        let Some(r) = s
+            .runs
+            .iter()
+            .find(|r| r.case == "elastic Ca=0.05 roma3" && r.radius == 0.75 * c.radius)
+        else {
+            continue;
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.4} | {:.4} | {} | {} | {} | {} | {:.2} |",
+            c.radius,
+            r.radius,
+            c.run.d_stop,
+            r.run.d_stop,
+            opt(c.run.k_tau_s, 4),
+            opt(r.run.k_tau_s, 4),
+            opt(c.run.k_tau_r, 4),
+            opt(r.run.k_tau_r, 4),
+            r.run.cell_updates / c.run.cell_updates
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Recovery: one exponential or two?\n\nLocal decay time of D after the stop, −Δt/Δln D in kt, over kt ∈ [0, 0.5] and [1, 2]; the fitted kτ_r (eq. 4.2) is a weighted mean of them.\n\n| case | a | early | late | kτ_r (fit) |\n|---|---|---|---|---|"
+    );
+    for r in &s.runs {
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {} |",
+            r.case,
+            r.radius,
+            opt(r.decay_early, 4),
+            opt(r.decay_late, 4),
+            opt(r.run.k_tau_r, 4)
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\n## Runs\n\n| case | a | cell updates | wall s (one thread, two runs at a time) | D − R&P at their last strain |\n|---|---|---|---|---|"
+    );
+    let mut total = 0.0;
+    for r in &s.runs {
+        total += r.run.cell_updates;
+        let vs = match (r.run.d_at_ref, r.run.d_ref) {
+            (Some(x), Some(y)) => format!("{:+.4}", x - y),
+            _ => "–".into(),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {:.3e} | {:.0} | {vs} |",
+            r.case, r.radius, r.run.cell_updates, r.run.wall_seconds
+        );
+    }
+    let _ = writeln!(md, "\nTotal: {:.3e} cell updates.", total);
+    std::fs::write(out.join("ladders.md"), md).map_err(|e| e.to_string())
+}
