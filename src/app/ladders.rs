@@ -18,7 +18,7 @@
 //! tabulated (−Δt / Δln D): a single exponential has them equal, and where they differ the
 //! resolution dependence of kτ_r can be placed in time.
 
-use crate::analysis::convergence::{gci, richardson, Gci};
+use crate::analysis::convergence::{gci, power_law_fit, richardson, Gci};
 use crate::app::bias;
 use crate::app::ensemble::{self, Member, Status};
 use crate::io::{timeseries, RunFolder};
@@ -222,6 +222,29 @@ pub struct Ladder {
     pub gci_coarser: Option<Gci>,
 }
 
+/// φ = φ∞ + C (w/a)^p fitted over the elastic Ca = 0.05 runs of one kernel or of both, w the
+/// kernel's support in lattice spacings (4 for the cosine kernel, 3 for Roma's).
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct WidthFit {
+    /// `D at the stop`, `k tau_s`, `k tau_r`.
+    pub quantity: String,
+    /// `cosine`, `roma3` or `both`.
+    pub kernels: String,
+    /// Number of runs fitted.
+    pub n: usize,
+    /// (φ∞, C, p, rms residual), see [`power_law_fit`].
+    pub fit: Option<(Real, Real, Real, Real)>,
+}
+
+/// The support of a kernel in lattice spacings.
+fn support(kernel: &str) -> Real {
+    if kernel == "roma3" {
+        3.0
+    } else {
+        4.0
+    }
+}
+
 /// What `ladders.json` holds.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Study {
@@ -231,6 +254,8 @@ pub struct Study {
     pub runs: Vec<LadderRun>,
     /// Every quantity's ladder.
     pub ladders: Vec<Ladder>,
+    /// The kernel-width fits.
+    pub kernel_width: Vec<WidthFit>,
 }
 
 /// −Δt / Δln D between `t1` and `t2` after the stop of the shear.
@@ -355,10 +380,37 @@ fn analyse(tier: &str, cs: &[Case], runs: Vec<LadderRun>) -> Study {
             }
         }
     }
+    let mut kernel_width = Vec::new();
+    let elastic: Vec<(&LadderRun, Real)> = runs
+        .iter()
+        .filter_map(|r| match r.case.as_str() {
+            "elastic Ca=0.05" => Some((r, support("cosine"))),
+            "elastic Ca=0.05 roma3" => Some((r, support("roma3"))),
+            _ => None,
+        })
+        .filter(|(r, w)| w / r.radius <= 1.0)
+        .collect();
+    for (q, get) in &QUANTITIES[..4] {
+        for kernels in ["cosine", "roma3", "both"] {
+            let pts: Vec<(Real, Real)> = elastic
+                .iter()
+                .filter(|(_, w)| kernels == "both" || *w == support(kernels))
+                .filter_map(|(r, w)| get(r).map(|v| (w / r.radius, v)))
+                .collect();
+            let (x, y): (Vec<Real>, Vec<Real>) = pts.iter().copied().unzip();
+            kernel_width.push(WidthFit {
+                quantity: q.to_string(),
+                kernels: kernels.to_string(),
+                n: x.len(),
+                fit: power_law_fit(&x, &y),
+            });
+        }
+    }
     Study {
         tier: tier.to_string(),
         runs,
         ladders,
+        kernel_width,
     }
 }
 
@@ -457,6 +509,26 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
             opt(c.run.k_tau_r, 4),
             opt(r.run.k_tau_r, 4),
             r.run.cell_updates / c.run.cell_updates
+        );
+    }
+    let _ = writeln!(
+        md,
+        "\nThe same runs fitted as φ = φ∞ + C (w/a)^p in the kernel's support over the radius (w = 4 cosine, 3 roma3; runs with w/a ≤ 1), each kernel alone and both together: if one curve in w/a carries both kernels, the joint fit's residual stays at the single fits' and its φ∞ between theirs.\n\n| quantity | kernels | runs | φ∞ | C | p | rms residual |\n|---|---|---|---|---|---|---|"
+    );
+    for f in &s.kernel_width {
+        let (l, c, p, r) = match f.fit {
+            Some((l, c, p, r)) => (
+                format!("{l:.4}"),
+                format!("{c:.4}"),
+                format!("{p:.2}"),
+                format!("{r:.1e}"),
+            ),
+            None => ("–".into(), "–".into(), "–".into(), "–".into()),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {l} | {c} | {p} | {r} |",
+            f.quantity, f.kernels, f.n
         );
     }
     let _ = writeln!(
