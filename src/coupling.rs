@@ -9,7 +9,7 @@
 //! 6. one lattice Boltzmann step with that force and viscosity (eqs. 2.1–2.3).
 //!
 //! This is the one place where the fluid, the membrane and the immersed boundary meet. The
-//! immersed-boundary work is done on a box of nodes around the membrane (a [`Window`], with
+//! immersed-boundary work is done on a box of nodes around the membrane (a `Window`, with
 //! periodic wrap in x and z): the velocity is formed only there, the force field is cleared
 //! and filled only there, and the viscosity field is rebuilt only there, so the cost of steps
 //! 1–5 scales with the capsule, not with the lattice. Interpolation uses u = (j + F/2)/ρ with
@@ -36,8 +36,8 @@ pub enum KernelChoice {
 /// A box of lattice nodes: `origin` may be negative or past the end (it wraps periodically in
 /// x and z); in y it is clipped to the walls.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
-pub struct Window {
-    pub origin: [i64; 3],
+pub(crate) struct Window {
+    pub(crate) origin: [i64; 3],
     pub size: [usize; 3],
 }
 
@@ -85,9 +85,6 @@ impl Window {
     pub fn len(&self) -> usize {
         self.size[0] * self.size[1] * self.size[2]
     }
-    pub fn is_empty(&self) -> bool {
-        self.len() == 0
-    }
 
     /// The plain grid of the box, for the immersed-boundary operators.
     pub fn grid(&self) -> Grid {
@@ -117,7 +114,7 @@ impl Window {
     }
 
     /// Does the box cover row (y, z) of a lattice of `dims` (with the periodic wrap in z)?
-    pub fn covers_row(&self, y: usize, z: usize, dims: [usize; 3]) -> bool {
+    pub(crate) fn covers_row(&self, y: usize, z: usize, dims: [usize; 3]) -> bool {
         let inside = |v: usize, d: usize| {
             let o = self.origin[d].rem_euclid(dims[d] as i64) as usize;
             (v + dims[d] - o) % dims[d] < self.size[d]
@@ -158,13 +155,13 @@ pub struct Capsule {
     /// Node positions in lattice coordinates (node (i, j, k) of the lattice sits at (i, j, k)).
     pub positions: Vec<Vector3<Real>>,
     /// Velocities interpolated in the last step (eq. 2.6).
-    pub velocities: Vec<Vector3<Real>>,
+    pub(crate) velocities: Vec<Vector3<Real>>,
     /// Nodal forces of the last step (what was spread).
     pub forces: Vec<Vector3<Real>>,
 }
 
 impl Capsule {
-    pub fn new(membrane: Membrane, positions: Vec<Vector3<Real>>) -> Capsule {
+    pub(crate) fn new(membrane: Membrane, positions: Vec<Vector3<Real>>) -> Capsule {
         let n = positions.len();
         Capsule {
             membrane,
@@ -253,11 +250,8 @@ impl Coupling {
         }
     }
 
-    pub fn force_window(&self) -> Option<Window> {
+    pub(crate) fn force_window(&self) -> Option<Window> {
         self.force_window
-    }
-    pub fn kernel(&self) -> KernelChoice {
-        self.kernel
     }
 
     /// One coupled step (the module docs give the order).
@@ -443,7 +437,7 @@ impl Coupling {
 
     /// Node positions of the last viscosity rebuild, when the field is kept between rebuilds
     /// (for a checkpoint).
-    pub fn viscosity_reference(&self) -> Option<&[Vector3<Real>]> {
+    pub(crate) fn viscosity_reference(&self) -> Option<&[Vector3<Real>]> {
         self.visc.as_ref().and_then(|v| v.reference.as_deref())
     }
 
@@ -473,7 +467,7 @@ impl Coupling {
     /// Restores the viscosity field after a checkpoint: rebuilt from the positions of the
     /// last rebuild, so the kept field is the one the uninterrupted run has; `rebuilds` is
     /// restored as counted.
-    pub fn restore_viscosity(
+    pub(crate) fn restore_viscosity(
         &mut self,
         lattice: &mut Lattice,
         reference: Option<&[Vector3<Real>]>,
@@ -490,7 +484,7 @@ impl Coupling {
 
     /// Restores the box of the force field after a checkpoint (the lattice's force field
     /// values are restored by the caller; this marks the rows they lie on).
-    pub fn set_force_window(&mut self, lattice: &mut Lattice, w: Option<Window>) {
+    pub(crate) fn set_force_window(&mut self, lattice: &mut Lattice, w: Option<Window>) {
         let dims = self.dims;
         if let Some(w) = w {
             lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));

@@ -20,6 +20,8 @@
 //! leaves. The application ([`app`]: run folders, ensembles, studies) sits on top and nothing
 //! in the library imports it.
 
+#![warn(missing_docs)]
+
 pub mod analysis;
 pub mod app;
 pub mod coupling;

@@ -271,13 +271,13 @@ pub struct Scene {
     pub physics: PhysicsSection,
     pub protocol: ProtocolSection,
     pub numerics: NumericsSection,
-    pub domain: DomainSection,
+    pub(crate) domain: DomainSection,
     pub output: OutputSection,
 }
 
 /// The membrane's viscosity, decided by η and G.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MembraneViscosity {
+pub(crate) enum MembraneViscosity {
     /// η = 0: purely elastic, no history kept.
     None,
     /// η > 0, G finite: the standard linear solid (eqs. 2.13–2.15).
@@ -290,9 +290,9 @@ pub enum MembraneViscosity {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Models {
     /// The viscosity field (eqs. 2.9–2.10): V ≠ 1.
-    pub viscosity_field: bool,
+    pub(crate) viscosity_field: bool,
     /// The membrane viscosity.
-    pub membrane_viscosity: MembraneViscosity,
+    pub(crate) membrane_viscosity: MembraneViscosity,
     /// Helfrich bending (eqs. 2.17–2.21): Eb > 0.
     pub bending: bool,
 }
@@ -608,7 +608,7 @@ impl Scene {
     }
 
     /// The dimensionless physics (paper §3).
-    pub fn dimensionless(&self) -> Dimensionless {
+    pub(crate) fn dimensionless(&self) -> Dimensionless {
         let p = &self.physics;
         Dimensionless {
             ca: p.ca,

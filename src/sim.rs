@@ -18,7 +18,7 @@ use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
 
 /// Largest node speed accepted by the stability observer, as a Mach number (|U|·√3).
-pub const MAX_NODE_MACH: Real = 0.1;
+pub(crate) const MAX_NODE_MACH: Real = 0.1;
 
 /// Where the protocol is.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
@@ -30,7 +30,7 @@ pub enum Phase {
 }
 
 impl Phase {
-    pub fn name(&self) -> &'static str {
+    pub(crate) fn name(&self) -> &'static str {
         match self {
             Phase::Shear => "shear",
             Phase::Recovery => "recovery",
@@ -42,17 +42,17 @@ impl Phase {
 /// One row of the time series.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
-    pub step: u64,
+    pub(crate) step: u64,
     pub kt: Real,
-    pub phase: Phase,
+    pub(crate) phase: Phase,
     pub d_xy: Real,
     /// Inclination of the major axis to x, radians.
     pub theta: Real,
     pub volume: Real,
     pub area: Real,
-    pub centroid: [Real; 3],
+    pub(crate) centroid: [Real; 3],
     /// Largest node speed (lattice units).
-    pub max_node_speed: Real,
+    pub(crate) max_node_speed: Real,
 }
 
 /// What stops a run: bad input, or the stability observer naming step, quantity and place.
@@ -108,8 +108,8 @@ pub struct Snapshot {
     pub step: u64,
     /// Membrane node positions, velocities and forces.
     pub positions: Vec<[Real; 3]>,
-    pub velocities: Vec<[Real; 3]>,
-    pub forces: Vec<[Real; 3]>,
+    pub(crate) velocities: Vec<[Real; 3]>,
+    pub(crate) forces: Vec<[Real; 3]>,
     /// The viscoelastic history of every element.
     pub history: Vec<ElementHistory>,
     /// The lattice populations.
@@ -117,16 +117,16 @@ pub struct Snapshot {
     /// The walls (moving during the shear, at rest after the stop).
     pub boundary: Boundary,
     /// The box of the spread force and the force inside it.
-    pub force_window: Option<Window>,
-    pub force_box: [Vec<Real>; 3],
+    pub(crate) force_window: Option<Window>,
+    pub(crate) force_box: [Vec<Real>; 3],
     /// The run's samples so far.
     pub samples: Vec<Sample>,
     /// Wall seconds spent so far, across resumes.
     pub wall_seconds: f64,
     /// Node positions of the last viscosity-field rebuild, when the field is kept between
     /// rebuilds (`numerics.viscosity_rebuild > 0`), and the rebuild count.
-    pub viscosity_reference: Option<Vec<[Real; 3]>>,
-    pub viscosity_rebuilds: u64,
+    pub(crate) viscosity_reference: Option<Vec<[Real; 3]>>,
+    pub(crate) viscosity_rebuilds: u64,
 }
 
 fn v3(v: &[Vector3<Real>]) -> Vec<[Real; 3]> {
@@ -178,7 +178,7 @@ pub trait Observer {
 }
 
 /// The stability observer: on every sample, NaN, node Mach number and volume drift
-/// ([`Simulation::check_stability`]); inverted elements stop the step itself.
+/// (`Simulation::check_stability`); inverted elements stop the step itself.
 #[derive(Clone, Copy, Debug, Default)]
 pub struct Stability;
 
@@ -218,7 +218,7 @@ impl Cost {
         self.earlier + self.elapsed()
     }
     /// Million lattice-cell updates per second of this invocation at `step`.
-    pub fn mlups(&self, cells: f64, step: u64) -> f64 {
+    pub(crate) fn mlups(&self, cells: f64, step: u64) -> f64 {
         cells * (step - self.start_step) as f64 / self.elapsed().max(1e-9) / 1e6
     }
 }
@@ -310,7 +310,7 @@ impl Simulation {
         &self.scene
     }
     /// The scene's resolved choices and models.
-    pub fn params(&self) -> &Params {
+    pub(crate) fn params(&self) -> &Params {
         &self.params
     }
     /// The lattice parameters derived from the scene.
@@ -385,7 +385,7 @@ impl Simulation {
     /// after three warm-up steps that fault in the second population array and the force
     /// field. The fastest round is the machine's own speed; other load shows up as slow
     /// rounds. The simulation advances by 3 + rounds × steps steps.
-    pub fn seconds_per_step(&mut self, rounds: u32, steps: u64) -> Result<f64, SimError> {
+    pub(crate) fn seconds_per_step(&mut self, rounds: u32, steps: u64) -> Result<f64, SimError> {
         let mut none = Vec::new();
         self.run(self.step + 3, None, &mut none, &mut [])?;
         let mut best = f64::INFINITY;
@@ -547,7 +547,7 @@ impl Simulation {
     /// The stability test of a sample: NaN, node Mach number, volume drift. (Inverted
     /// elements stop the step itself, naming the element.) [`Stability`] runs it on every
     /// sample of the run loop.
-    pub fn check_stability(&self, s: &Sample) -> Result<(), SimError> {
+    pub(crate) fn check_stability(&self, s: &Sample) -> Result<(), SimError> {
         let unstable =
             |quantity: &str, value: String, place: String, bound: String| SimError::Unstable {
                 step: s.step,

@@ -17,11 +17,11 @@ use serde::{Deserialize, Serialize};
 /// The dimensionless parameters of a capsule in shear flow.
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Dimensionless {
-    pub ca: Real,
-    pub re: Real,
-    pub v: Real,
-    pub eta: Real,
-    pub eb: Real,
+    pub(crate) ca: Real,
+    pub(crate) re: Real,
+    pub(crate) v: Real,
+    pub(crate) eta: Real,
+    pub(crate) eb: Real,
     /// E_m/E_s; infinite means the Kelvin–Voigt limit.
     pub g: Real,
     /// Spontaneous curvature in units of 1/a.
@@ -34,26 +34,26 @@ pub struct Dimensionless {
 pub struct LatticeUnits {
     /// Capsule radius (nodes).
     pub a: Real,
-    pub nx: usize,
-    pub ny: usize,
-    pub nz: usize,
+    pub(crate) nx: usize,
+    pub(crate) ny: usize,
+    pub(crate) nz: usize,
     /// Outer and inner relaxation times and kinematic viscosities.
     pub tau_outer: Real,
-    pub tau_inner: Real,
-    pub nu_outer: Real,
+    pub(crate) tau_inner: Real,
+    pub(crate) nu_outer: Real,
     pub nu_inner: Real,
     /// Shear rate k (1/step) and the wall speed kH/2 with H = ny.
     pub k: Real,
-    pub wall_speed: Real,
+    pub(crate) wall_speed: Real,
     /// Wall speed over the lattice sound speed 1/√3.
-    pub wall_mach: Real,
+    pub(crate) wall_mach: Real,
     /// The paper's elastic modulus E_s (= 3 G_s) and the bending modulus E_B.
     pub e_s: Real,
-    pub e_b: Real,
+    pub(crate) e_b: Real,
     /// Membrane viscosity μ_s, Maxwell modulus E_m = G E_s, SLS relaxation time τ₁ = μ_s/E_m
     /// (steps); `None` where there is no membrane viscosity or in the Kelvin–Voigt limit.
     pub mu_s: Real,
-    pub e_m: Option<Real>,
+    pub(crate) e_m: Option<Real>,
     pub tau1: Option<Real>,
     /// Spontaneous curvature (1/node).
     pub c0: Real,
@@ -64,11 +64,11 @@ pub struct LatticeUnits {
     pub triangles: usize,
     /// The explicit membrane step's stiffness number (see [`membrane_stiffness`]) and its
     /// three parts: elastic E_s, viscous (SLS or Kelvin–Voigt) and bending.
-    pub membrane_stiffness: Real,
-    pub stiffness_parts: [Real; 3],
+    pub(crate) membrane_stiffness: Real,
+    pub(crate) stiffness_parts: [Real; 3],
     /// Steps of the shear and recovery phases.
-    pub steps_shear: u64,
-    pub steps_recovery: u64,
+    pub(crate) steps_shear: u64,
+    pub(crate) steps_recovery: u64,
 }
 
 /// What `capsule check` prints (OpenLB's `UnitConverter::print`): the lattice, the fluid, the
@@ -139,9 +139,9 @@ impl std::fmt::Display for LatticeUnits {
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 #[error("{name} = {value}: {bound}")]
 pub struct UnitsError {
-    pub name: String,
-    pub value: String,
-    pub bound: String,
+    pub(crate) name: String,
+    pub(crate) value: String,
+    pub(crate) bound: String,
 }
 
 fn err(name: &str, value: impl std::fmt::Display, bound: impl Into<String>) -> UnitsError {
@@ -161,15 +161,15 @@ fn err(name: &str, value: impl std::fmt::Display, bound: impl Into<String>) -> U
 /// E_s = 8 and unstable from E_s = 11 at every τ (the limit does not depend on the viscosity);
 /// SLS capsules from E_s + μ_s(1 − e^{−1/τ₁}) = 6.8–7.5; Kelvin–Voigt from μ_s = 4.0–5.3
 /// (its dashpot uses the rate of the last step, a delayed force); bending from E_B/ℓ =
-/// 4.4–4.6 (ℓ the mesh edge). [`membrane_stiffness`] weights the three parts by the ratio of
+/// 4.4–4.6 (ℓ the mesh edge). `membrane_stiffness` weights the three parts by the ratio of
 /// these limits to the elastic one, and a scene above this bound is refused by `check`.
 pub const MAX_MEMBRANE_STIFFNESS: Real = 8.0;
 /// Weights of [`membrane_stiffness`]: elastic limit / SLS limit, / Kelvin–Voigt, / bending.
-pub const STIFFNESS_WEIGHTS: [Real; 3] = [1.3, 2.0, 2.1];
+pub(crate) const STIFFNESS_WEIGHTS: [Real; 3] = [1.3, 2.0, 2.1];
 
 /// Mean edge of an icosphere of `level` on a sphere of radius `a`: 20·4^level equilateral
 /// triangles of total area 4πa².
-pub fn mesh_edge(a: Real, level: u32) -> Real {
+pub(crate) fn mesh_edge(a: Real, level: u32) -> Real {
     let n = 20.0 * 4f64.powi(level as i32);
     a * (16.0 * std::f64::consts::PI / (3f64.sqrt() * n)).sqrt()
 }
@@ -178,7 +178,7 @@ pub fn mesh_edge(a: Real, level: u32) -> Real {
 /// in lattice units, and its three parts. The viscous part is μ_s(1 − e^{−1/τ₁}) for the SLS
 /// (the Maxwell branch's stiffness over one step, E_m·gain of recurrence 2.15) weighted by
 /// 1.3, or μ_s for Kelvin–Voigt weighted by 2.0. See [`MAX_MEMBRANE_STIFFNESS`].
-pub fn membrane_stiffness(
+pub(crate) fn membrane_stiffness(
     e_s: Real,
     e_b: Real,
     mu_s: Real,
@@ -193,7 +193,7 @@ pub fn membrane_stiffness(
     (e_s + visc + bend, [e_s, visc, bend])
 }
 
-/// What [`derive`] needs besides the dimensionless groups: the capsule's radius a in nodes,
+/// What [`derive()`] needs besides the dimensionless groups: the capsule's radius a in nodes,
 /// the icosphere's level, the domain in units of a (the paper: 10 × 10 × 8), the outer
 /// relaxation time and the protocol's shear and recovery strains kt.
 #[derive(Clone, Copy, Debug, PartialEq)]
@@ -203,7 +203,7 @@ pub struct Discretisation {
     /// Icosphere refinement level.
     pub mesh_level: u32,
     /// Box size in units of a.
-    pub box_radii: [Real; 3],
+    pub(crate) box_radii: [Real; 3],
     /// Outer relaxation time.
     pub tau_outer: Real,
     /// Strain of the shear phase.

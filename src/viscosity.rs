@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Half width of the Heaviside (2h, eq. 2.9).
-pub const HEAVISIDE_HALF_WIDTH: Real = 2.0;
+pub(crate) const HEAVISIDE_HALF_WIDTH: Real = 2.0;
 
 /// Width of the band of exact distances. Beyond 2h H is 0 or 1; the row walk only needs the
 /// nodes next to a crossing (|d| ≤ h) in the band, so a margin of h/2 is enough.
@@ -78,7 +78,7 @@ impl ViscosityField {
         }
     }
 
-    pub fn grid(&self) -> &Grid {
+    pub(crate) fn grid(&self) -> &Grid {
         &self.grid
     }
 
@@ -92,7 +92,7 @@ impl ViscosityField {
     /// Recomputes the signed distance for the membrane at `positions`. Slabs of z planes are
     /// filled in parallel; each node is written by one slab only and triangles are visited
     /// in index order, so the result does not depend on the thread count.
-    pub fn update_distance(&mut self, positions: &[Vector3<Real>]) {
+    pub(crate) fn update_distance(&mut self, positions: &[Vector3<Real>]) {
         self.pseudo_normals(positions);
         let g = self.grid;
         let plane = g.nx * g.ny;
@@ -248,7 +248,7 @@ impl ViscosityField {
     /// `positions` are relative to the grid, which sits at `origin` in the unwrapped lattice
     /// frame of `global` (the same positions in that frame; the grid must not be periodic).
     #[allow(clippy::too_many_arguments)]
-    pub fn update_tracked(
+    pub(crate) fn update_tracked(
         &mut self,
         tracker: &mut BandTracker,
         origin: [i64; 3],
@@ -568,10 +568,10 @@ impl ViscosityField {
 /// Candidate margin of the band tracker: the triangles within this of a node's closest one
 /// at the last full pass are the only ones that can be closest until the membrane has moved
 /// half of it (lattice units).
-pub const TRACK_CANDIDATE_MARGIN: Real = 0.2;
+pub(crate) const TRACK_CANDIDATE_MARGIN: Real = 0.2;
 /// Band margin of the band tracker: the nodes tracked reach this beyond [`BAND`], so no node
 /// can enter the band before the membrane has moved it (lattice units).
-pub const TRACK_BAND_MARGIN: Real = 0.1;
+pub(crate) const TRACK_BAND_MARGIN: Real = 0.1;
 /// Slack for the round-off of the distances compared against the margins (theirs is
 /// ~1e-15 at these sizes).
 const TRACK_SAFETY: Real = 1e-9;
@@ -585,7 +585,7 @@ const TRACK_MOVE_LIMIT: Real = {
     (if a < b { a } else { b }) - 4.0 * TRACK_SAFETY
 };
 
-/// What [`ViscosityField::update_tracked`] keeps between updates: the nodes within
+/// What `ViscosityField::update_tracked` keeps between updates: the nodes within
 /// `BAND + TRACK_BAND_MARGIN` of the membrane at the last full pass (in the unwrapped lattice
 /// frame, so the box may move) and, for each, the triangles whose distance was within
 /// `TRACK_CANDIDATE_MARGIN` of its closest one.
@@ -615,7 +615,7 @@ pub struct BandTracker {
     values: Vec<(Real, u32)>,
     /// Full passes and incremental updates so far.
     pub full: u64,
-    pub incremental: u64,
+    pub(crate) incremental: u64,
 }
 
 impl BandTracker {

@@ -46,7 +46,7 @@ pub fn richardson(h: [Real; 3], d: [Real; 3]) -> Option<Richardson> {
 }
 
 /// Least-squares line through (ln x, ln y): `(e^intercept, slope)`, i.e. y ≈ C x^slope.
-pub fn log_log_fit(x: &[Real], y: &[Real]) -> (Real, Real) {
+pub(crate) fn log_log_fit(x: &[Real], y: &[Real]) -> (Real, Real) {
     let n = x.len() as Real;
     let lx: Vec<Real> = x.iter().map(|v| v.ln()).collect();
     let ly: Vec<Real> = y.iter().map(|v| v.ln()).collect();

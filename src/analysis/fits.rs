@@ -10,7 +10,7 @@
 //!   [0, t of the maximum]): the noise σ is the RMS scatter of the last third of the phase
 //!   about a least-squares quadratic, and a fall counts when it exceeds 3√2 σ (three standard
 //!   deviations of the difference of two samples), so a wiggle inside the noise is never an
-//!   overshoot. [`ResponseRule::OvershootFirst`] keeps the rule this code used before (an
+//!   overshoot. `ResponseRule::OvershootFirst` keeps the rule this code used before (an
 //!   overshoot of `OVERSHOOT` tested before the plateau) for comparison.
 //! - Recovery, eq. 4.2: D(t) = D_stop e^{−t/(kτ_r)} from the stop, D_stop = D at the stop.
 //! - Both are one-parameter least squares in the time constant (D_max and D_stop are fixed by
@@ -26,14 +26,14 @@ use statrs::distribution::{ContinuousCDF, StudentsT};
 
 /// [`ResponseRule::OvershootFirst`] only: a drop after the first maximum larger than this
 /// fraction of D marks an overshoot.
-pub const OVERSHOOT: Real = 0.005;
+pub(crate) const OVERSHOOT: Real = 0.005;
 /// A fall from a maximum counts when it exceeds this many σ of the sampling noise (3 standard
 /// deviations of the difference of two samples, each with noise σ).
-pub const NOISE_SIGMAS: Real = 3.0 * std::f64::consts::SQRT_2;
+pub(crate) const NOISE_SIGMAS: Real = 3.0 * std::f64::consts::SQRT_2;
 
 /// How the response fit chooses D_max.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Default, Serialize, Deserialize)]
-pub enum ResponseRule {
+pub(crate) enum ResponseRule {
     /// The paper's order: the plateau when there is one, else the first local maximum that
     /// D falls from by more than its sampling noise.
     #[default]
@@ -42,7 +42,7 @@ pub enum ResponseRule {
     OvershootFirst,
 }
 /// Largest relative variation over the last 10 % of the phase for a plateau.
-pub const PLATEAU: Real = 0.01;
+pub(crate) const PLATEAU: Real = 0.01;
 
 /// Why a fit could not be made, in words a report can print.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
@@ -68,7 +68,7 @@ pub struct ExpFit {
     /// The fit window [t0, t1].
     pub window: (Real, Real),
     /// "plateau" or "first maximum" for a response fit in the paper's order ("overshoot" for
-    /// the first maximum under [`ResponseRule::OvershootFirst`]), "recovery" otherwise.
+    /// the first maximum under `ResponseRule::OvershootFirst`), "recovery" otherwise.
     pub rule: String,
     /// Response fits: the sampling noise σ of D (see the module docs), where measured.
     #[serde(default)]
@@ -163,7 +163,7 @@ fn r_squared(y: &[Real], model: impl Fn(usize) -> Real) -> Real {
 
 /// The sampling noise of D: the RMS residual (n − 3 degrees of freedom) of a least-squares
 /// quadratic in t over the last third of the samples (at least 6). `None` with fewer samples.
-pub fn sampling_noise(t: &[Real], d: &[Real]) -> Option<Real> {
+pub(crate) fn sampling_noise(t: &[Real], d: &[Real]) -> Option<Real> {
     let n = t.len().min(d.len());
     let m = (n / 3).max(6);
     if n < m || m < 6 {
@@ -199,13 +199,17 @@ fn plateau(d: &[Real]) -> Result<Real, FitError> {
 }
 
 /// Eq. 4.1 on the shear phase: times `t` from the start (kt), deformation `d`; D_max in the
-/// paper's order ([`ResponseRule::Paper`]).
+/// paper's order (`ResponseRule::Paper`).
 pub fn response(t: &[Real], d: &[Real]) -> Result<ExpFit, FitError> {
     response_with(t, d, ResponseRule::Paper)
 }
 
 /// Eq. 4.1 with a chosen rule for D_max.
-pub fn response_with(t: &[Real], d: &[Real], rule: ResponseRule) -> Result<ExpFit, FitError> {
+pub(crate) fn response_with(
+    t: &[Real],
+    d: &[Real],
+    rule: ResponseRule,
+) -> Result<ExpFit, FitError> {
     check(t, d, 5)?;
     let n = t.len();
     let noise = sampling_noise(t, d);
@@ -267,7 +271,7 @@ pub fn response_with(t: &[Real], d: &[Real], rule: ResponseRule) -> Result<ExpFi
     })
 }
 
-/// Eq. 4.2 on the recovery phase: times `t` from the stop (kt), deformation `d` (d[0] at the
+/// Eq. 4.2 on the recovery phase: times `t` from the stop (kt), deformation `d` (`d[0]` at the
 /// stop).
 pub fn recovery(t: &[Real], d: &[Real]) -> Result<ExpFit, FitError> {
     check(t, d, 3)?;

@@ -33,46 +33,46 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 /// Digitisation error of the published curves in D (`reference-data/README.md`).
-pub const DIGITISATION: Real = 0.005;
+pub(crate) const DIGITISATION: Real = 0.005;
 
 /// One run of the study.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct BiasRun {
     /// The run's name in `runs/`.
     pub label: String,
-    pub radius: Real,
-    pub mesh_level: u32,
-    pub ca: Real,
-    pub tau: Real,
-    pub re: Real,
+    pub(crate) radius: Real,
+    pub(crate) mesh_level: u32,
+    pub(crate) ca: Real,
+    pub(crate) tau: Real,
+    pub(crate) re: Real,
     /// `none` (the paper's) or `hydrodynamic`.
     pub correction: String,
-    pub kernel: String,
-    pub size_radii: [Real; 3],
-    pub kt_stop: Real,
-    pub d_stop: Real,
-    pub theta_stop: Real,
+    pub(crate) kernel: String,
+    pub(crate) size_radii: [Real; 3],
+    pub(crate) kt_stop: Real,
+    pub(crate) d_stop: Real,
+    pub(crate) theta_stop: Real,
     /// The strain at which the run is compared with R&P 1998 (their last point, or the stop).
     pub kt_ref: Option<Real>,
     /// This run's D at `kt_ref`, and R&P's.
-    pub d_at_ref: Option<Real>,
-    pub d_ref: Option<Real>,
+    pub(crate) d_at_ref: Option<Real>,
+    pub(crate) d_ref: Option<Real>,
     /// The same against Pozrikidis 1995 (short records: its last strain, kt ≤ 2).
     #[serde(default)]
-    pub kt_p95: Option<Real>,
+    pub(crate) kt_p95: Option<Real>,
     #[serde(default)]
-    pub d_at_p95: Option<Real>,
+    pub(crate) d_at_p95: Option<Real>,
     #[serde(default)]
-    pub d_p95: Option<Real>,
-    pub k_tau_s: Option<Real>,
-    pub k_tau_r: Option<Real>,
-    pub cell_updates: Real,
-    pub wall_seconds: Real,
+    pub(crate) d_p95: Option<Real>,
+    pub(crate) k_tau_s: Option<Real>,
+    pub(crate) k_tau_r: Option<Real>,
+    pub(crate) cell_updates: Real,
+    pub(crate) wall_seconds: Real,
 }
 
 /// One part of the error budget: how much of D − D_R&P one knob explains.
 #[derive(Clone, Debug, Serialize, Deserialize)]
-pub struct Part {
+pub(crate) struct Part {
     pub name: String,
     /// D(this study's setting) − D(the knob's limit), extrapolated.
     pub value: Option<Real>,
@@ -84,14 +84,14 @@ pub struct Part {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Budget {
     pub radius: Real,
-    pub kt_ref: Real,
-    pub d_ref: Real,
+    pub(crate) kt_ref: Real,
+    pub(crate) d_ref: Real,
     /// D of the paper's method (no correction) − R&P.
     pub total: Real,
     /// The correction's own part, then the parts that remain after it.
-    pub parts: Vec<Part>,
+    pub(crate) parts: Vec<Part>,
     /// Knobs with no limit to extrapolate to (τ, the kernel): D(knob) − D(base), corrected.
-    pub sensitivities: Vec<Part>,
+    pub(crate) sensitivities: Vec<Part>,
     /// total − Σ parts.
     pub remainder: Real,
 }
@@ -99,22 +99,22 @@ pub struct Budget {
 /// A Richardson limit in 1/a through the three largest radii.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Limit {
-    pub quantity: String,
-    pub correction: String,
-    pub values: Vec<(Real, Real)>,
-    pub limit: Option<Real>,
-    pub order: Option<Real>,
+    pub(crate) quantity: String,
+    pub(crate) correction: String,
+    pub(crate) values: Vec<(Real, Real)>,
+    pub(crate) limit: Option<Real>,
+    pub(crate) order: Option<Real>,
     /// |value at the largest radius − limit| / limit.
-    pub error_at_largest: Option<Real>,
+    pub(crate) error_at_largest: Option<Real>,
 }
 
 /// Everything the study writes to `bias.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Study {
-    pub tier: String,
+    pub(crate) tier: String,
     pub runs: Vec<BiasRun>,
     pub budget: Option<Budget>,
-    pub limits: Vec<Limit>,
+    pub(crate) limits: Vec<Limit>,
     /// (correction, D/Ca at the smallest Ca, D/Ca at the next, D/Ca extrapolated to Ca → 0).
     pub small_deformation: Vec<(String, Real, Real, Real)>,
 }

@@ -67,7 +67,7 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
 /// The measured wall time of one coupled step of `sim`: the best of one round of
 /// `time_steps` steps (at most the run's) after three warm-up steps, on the current thread
 /// pool. What `capsule check` prints as the run's time, and what a cluster plan requests.
-pub fn seconds_per_step(sim: &mut Simulation, time_steps: u64) -> Result<f64, String> {
+pub(crate) fn seconds_per_step(sim: &mut Simulation, time_steps: u64) -> Result<f64, String> {
     let steps = sim.total_steps();
     // The fastest of three rounds: a round slowed by other load does not set the estimate.
     sim.seconds_per_step(3, time_steps.clamp(1, steps.max(1)))
@@ -76,7 +76,7 @@ pub fn seconds_per_step(sim: &mut Simulation, time_steps: u64) -> Result<f64, St
 
 /// `capsule check`'s time estimate of a whole run of `scene`: (seconds, steps), from
 /// [`seconds_per_step`] on the current thread pool.
-pub fn run_seconds(scene: &Scene, time_steps: u64) -> Result<(f64, u64), String> {
+pub(crate) fn run_seconds(scene: &Scene, time_steps: u64) -> Result<(f64, u64), String> {
     let mut sim = Simulation::new(scene).map_err(|e| e.to_string())?;
     let steps = sim.total_steps();
     let per = seconds_per_step(&mut sim, time_steps)?;

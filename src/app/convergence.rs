@@ -29,23 +29,23 @@ pub enum Tier {
 /// One run of a study.
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyPoint {
-    pub radius: Real,
-    pub mesh_level: u32,
+    pub(crate) radius: Real,
+    pub(crate) mesh_level: u32,
     /// The refinement parameter: 1/a for the lattice study, 2^−level for the mesh study.
     pub h: Real,
     pub d_stop: Real,
-    pub theta_stop: Real,
-    pub steps: Real,
-    pub cell_updates: Real,
+    pub(crate) theta_stop: Real,
+    pub(crate) steps: Real,
+    pub(crate) cell_updates: Real,
     /// Wall seconds the run took, as recorded in its summary (across resumes; includes the
     /// slowdown from whatever else the machine ran meanwhile).
     pub wall_seconds: Real,
     /// Milliseconds per coupled step on this machine with this build, the fastest of five
     /// rounds of twenty steps timed when the report is written.
-    pub step_ms: Real,
+    pub(crate) step_ms: Real,
     /// `steps × step_ms`: the cost of the run on an otherwise idle machine; the error-vs-cost
     /// plot uses it.
-    pub idle_seconds: Real,
+    pub(crate) idle_seconds: Real,
 }
 
 #[derive(Clone, Debug, Serialize)]

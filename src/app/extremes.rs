@@ -26,10 +26,10 @@ pub enum Expect {
 #[derive(Clone, Debug, Serialize)]
 pub struct Corner {
     pub name: &'static str,
-    pub physics: &'static str,
-    pub tau: Real,
-    pub shear_kt: Real,
-    pub recovery_kt: Real,
+    pub(crate) physics: &'static str,
+    pub(crate) tau: Real,
+    pub(crate) shear_kt: Real,
+    pub(crate) recovery_kt: Real,
     /// The mesh level when the corner needs its own (else the report's).
     pub level: Option<u32>,
     pub expect: Expect,

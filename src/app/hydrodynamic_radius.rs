@@ -86,9 +86,9 @@ pub struct Case {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Measurement {
     pub case: Case,
-    pub markers: usize,
+    pub(crate) markers: usize,
     /// Mean edge length of the marker mesh (lattice units).
-    pub mean_edge: Real,
+    pub(crate) mean_edge: Real,
     pub steps: u64,
     /// Back force per node, F/L³.
     pub g: Real,
@@ -96,13 +96,13 @@ pub struct Measurement {
     pub drag: Real,
     /// Largest deviation of a marker's velocity from the shell's mean, relative to it (how
     /// far the uniform traction is from moving the shell rigidly).
-    pub nonrigid: Real,
+    pub(crate) nonrigid: Real,
     /// Mean velocity of the box (zero up to round-off).
-    pub u_mean: Real,
+    pub(crate) u_mean: Real,
     /// The shell's velocity V (area-weighted mean of the interpolated marker velocities).
-    pub v_sphere: Real,
+    pub(crate) v_sphere: Real,
     /// Change of V over the last check interval, relative to V.
-    pub last_change: Real,
+    pub(crate) last_change: Real,
     /// Measured Re = U a / ν.
     pub re: Real,
     pub a_h: Real,
@@ -113,14 +113,14 @@ pub struct Measurement {
 
 /// 1/K of a simple cubic array of spheres at volume fraction φ: Sangani & Acrivos (1982)
 /// eq. (39) coefficients, the first three terms Hasimoto's (1959).
-pub fn inverse_drag_factor(phi: Real) -> Real {
+pub(crate) fn inverse_drag_factor(phi: Real) -> Real {
     let x = phi.cbrt();
     1.0 - 1.7601 * x + x.powi(3) - 1.5593 * x.powi(6) + 3.9799 * x.powi(8) - 3.0734 * x.powi(10)
 }
 
 /// Drag of a sphere of radius `a` in a simple cubic array of period `l`, per unit 6πμU:
 /// a K(φ).
-pub fn reduced_drag(a: Real, l: Real) -> Real {
+pub(crate) fn reduced_drag(a: Real, l: Real) -> Real {
     let phi = 4.0 / 3.0 * PI * (a / l).powi(3);
     a / inverse_drag_factor(phi)
 }
@@ -430,13 +430,13 @@ pub fn extrapolate(l1: Real, m1: Real, l2: Real, m2: Real) -> Option<(Real, Real
 pub struct Extrapolated {
     pub kernel: KernelKind,
     pub a: Real,
-    pub l: [usize; 2],
+    pub(crate) l: [usize; 2],
     pub a_h: Real,
-    pub delta: Real,
+    pub(crate) delta: Real,
     /// c / ((4π/3) a_h²): the O(φ) image term relative to a rigid sphere's.
-    pub phi_term: Real,
+    pub(crate) phi_term: Real,
     /// Spread (max − min) of the single-box δ over the sub-grid offsets at the smaller box.
-    pub offset_spread: Option<Real>,
+    pub(crate) offset_spread: Option<Real>,
 }
 
 pub fn extrapolated(ms: &[Measurement]) -> Vec<Extrapolated> {
@@ -554,7 +554,7 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<Vec<Measurement>, S
 }
 
 /// The report's markdown from a set of measurements.
-pub fn markdown(ms: &[Measurement], full: bool) -> String {
+pub(crate) fn markdown(ms: &[Measurement], full: bool) -> String {
     let mut s = String::new();
     let tier = if full { "full" } else { "quick" };
     let _ = writeln!(

@@ -24,12 +24,13 @@ pub struct Storage {
     /// 2 for the two-array pull sweep, 1 for in-place streaming.
     pub arrays: u64,
     /// 8 for f64, 4 for f32 storage.
-    pub bytes_per_value: u64,
+    pub(crate) bytes_per_value: u64,
 }
 
 impl Storage {
     /// Two f64 arrays: the pull sweep in double precision.
-    pub const TWO_ARRAY_F64: Storage = Storage {
+    #[cfg(test)]
+    pub(crate) const TWO_ARRAY_F64: Storage = Storage {
         arrays: 2,
         bytes_per_value: 8,
     };
@@ -43,7 +44,7 @@ pub struct Item {
     /// Bytes.
     pub bytes: u64,
     /// The scene fields that set its size, the most direct first.
-    pub set_by: &'static [&'static str],
+    pub(crate) set_by: &'static [&'static str],
 }
 
 /// Memory and disk a run needs.
@@ -288,23 +289,23 @@ impl Estimate {
 )]
 pub struct ResourceError {
     /// `memory` or `disk`.
-    pub resource: &'static str,
+    pub(crate) resource: &'static str,
     /// Estimated bytes.
     pub need: u64,
     /// Available bytes.
     pub have: u64,
     /// Where the available figure comes from.
-    pub have_what: String,
+    pub(crate) have_what: String,
     /// The largest item and its size.
     pub largest: &'static str,
     /// Bytes of the largest item.
-    pub largest_bytes: u64,
+    pub(crate) largest_bytes: u64,
     /// The scene fields that set it.
     pub fields: &'static [&'static str],
 }
 
 /// Bytes in binary units with three digits (`1.23 GiB`).
-pub fn human(b: u64) -> String {
+pub(crate) fn human(b: u64) -> String {
     let units = ["B", "KiB", "MiB", "GiB", "TiB"];
     let mut v = b as f64;
     let mut i = 0;
@@ -327,11 +328,11 @@ pub struct Available {
     /// Bytes of memory the run may take.
     pub memory: Option<u64>,
     /// Which limit set it.
-    pub memory_source: String,
+    pub(crate) memory_source: String,
     /// Bytes free to an unprivileged writer on the output folder's disk.
     pub disk: Option<u64>,
     /// Which folder's disk.
-    pub disk_source: String,
+    pub(crate) disk_source: String,
 }
 
 impl Available {
@@ -387,7 +388,7 @@ fn nearest_existing(p: &Path) -> std::path::PathBuf {
 }
 
 /// A `kB` field of `/proc/self/status` (`VmSize`, `VmHWM`, ...) in bytes.
-pub fn self_status_bytes(key: &str) -> Option<u64> {
+pub(crate) fn self_status_bytes(key: &str) -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     s.lines().find_map(|l| {
         let kb: u64 = l
@@ -480,7 +481,7 @@ fn free_space(dir: &Path) -> Option<u64> {
 
 /// The estimate of `scene` against this machine for a run writing into `out`: the one call
 /// `check`, `run` and `sweep` make before anything is allocated or written.
-pub fn preflight(
+pub(crate) fn preflight(
     scene: &Scene,
     storage: Storage,
     out: &Path,
@@ -494,7 +495,7 @@ pub fn preflight(
 
 /// Why a scene cannot start: its lattice units are invalid, or it does not fit.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PreflightError {
+pub(crate) enum PreflightError {
     /// The scene does not derive valid lattice units.
     #[error(transparent)]
     Scene(crate::scene::SceneError),

@@ -24,26 +24,26 @@ use std::path::Path;
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MapPoint {
     pub case: String,
-    pub knob: String,
+    pub(crate) knob: String,
     /// The knob's setting, e.g. `radius = 6`.
-    pub setting: String,
+    pub(crate) setting: String,
     pub radius: Real,
-    pub mesh_level: u32,
-    pub tau: Real,
-    pub re: Real,
+    pub(crate) mesh_level: u32,
+    pub(crate) tau: Real,
+    pub(crate) re: Real,
     pub d_stop: Real,
-    pub k_tau_s: Option<Real>,
-    pub k_tau_r: Option<Real>,
+    pub(crate) k_tau_s: Option<Real>,
+    pub(crate) k_tau_r: Option<Real>,
     pub cell_updates: Real,
-    pub wall_seconds: Real,
+    pub(crate) wall_seconds: Real,
     /// Relative errors against the case's reference (filled by the report).
     pub err_d: Real,
-    pub err_s: Option<Real>,
-    pub err_r: Option<Real>,
+    pub(crate) err_s: Option<Real>,
+    pub(crate) err_r: Option<Real>,
     /// On the Pareto front of (wall seconds, D error), and of (wall seconds, kτ_r error).
-    pub pareto: bool,
+    pub(crate) pareto: bool,
     #[serde(default)]
-    pub pareto_r: bool,
+    pub(crate) pareto_r: bool,
 }
 
 /// The reference values of one case.
@@ -51,8 +51,8 @@ pub struct MapPoint {
 pub struct Reference {
     pub case: String,
     pub d_stop: Real,
-    pub k_tau_s: Option<Real>,
-    pub k_tau_r: Option<Real>,
+    pub(crate) k_tau_s: Option<Real>,
+    pub(crate) k_tau_r: Option<Real>,
     /// How each was obtained.
     pub how: String,
 }
@@ -60,8 +60,8 @@ pub struct Reference {
 /// The map as written to `tradeoff.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Map {
-    pub tier: String,
-    pub base: String,
+    pub(crate) tier: String,
+    pub(crate) base: String,
     pub points: Vec<MapPoint>,
     pub references: Vec<Reference>,
     /// err_D(a) = C a^−p fitted to each case's radius knob: (case, C, p).
@@ -69,7 +69,7 @@ pub struct Map {
     /// (physics, ms per coupled step, extra over the base step as a fraction) at the paper's
     /// resolution (full tier only).
     #[serde(default)]
-    pub physics_costs: Vec<(String, Real, Real)>,
+    pub(crate) physics_costs: Vec<(String, Real, Real)>,
 }
 
 type Setting = (&'static str, &'static str, Vec<(&'static str, toml::Value)>);
@@ -477,7 +477,7 @@ pub fn plot_work_precision(out: &Path, map: &Map) -> Result<Vec<String>, String>
 
 /// The curated speed-accuracy map (`capsule report tradeoff --tier full --out
 /// reports/tradeoff`), built into the binary so `capsule check` finds it wherever it runs.
-pub const BUILT_IN_MAP: &str = include_str!("../../reports/tradeoff/tradeoff.json");
+pub(crate) const BUILT_IN_MAP: &str = include_str!("../../reports/tradeoff/tradeoff.json");
 
 /// `capsule check`'s estimate from a map: the expected relative D error at radius `a` from the
 /// case's radius law, and, for a target error, the cheapest run of the map that reached it.

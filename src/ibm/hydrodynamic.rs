@@ -20,9 +20,9 @@ pub fn radius_offset(kernel: &str) -> Option<Real> {
 
 /// Cosine kernel (eq. 2.5): the table's δ at a = 4, 6, 8, 12, 16 is 0.512, 0.4925, 0.4825,
 /// 0.4871, 0.4867 (mean 0.492, spread ±0.015).
-pub const COSINE_OFFSET: Real = 0.492;
+pub(crate) const COSINE_OFFSET: Real = 0.492;
 /// Peskin's 4-point kernel: 0.510, 0.491, 0.4816, 0.4865 at a = 4, 6, 8, 12 (mean 0.492).
-pub const PESKIN4_OFFSET: Real = 0.492;
+pub(crate) const PESKIN4_OFFSET: Real = 0.492;
 
 /// The marker radius whose hydrodynamic radius is `a` under `correction` (`none`:
 /// the paper's, the markers at a; `hydrodynamic`: at a − δ(kernel)).

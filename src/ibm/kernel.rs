@@ -56,7 +56,7 @@ impl DeltaKernel for Peskin4 {
 /// Its weights sum to one and its first moment vanishes (as Peskin's 4-point kernel), with
 /// support 3h instead of 4h; it does not satisfy the even/odd ½ / ½ split.
 #[derive(Clone, Copy, Debug, Default)]
-pub struct Roma3;
+pub(crate) struct Roma3;
 
 impl DeltaKernel for Roma3 {
     const SUPPORT: usize = 3;

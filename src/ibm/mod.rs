@@ -11,7 +11,8 @@
 pub mod hydrodynamic;
 pub mod kernel;
 
-pub use kernel::{Cosine4, DeltaKernel, Peskin4, Roma3};
+pub(crate) use kernel::Roma3;
+pub use kernel::{Cosine4, DeltaKernel, Peskin4};
 
 use crate::Real;
 use nalgebra::Vector3;
@@ -53,14 +54,14 @@ impl Grid {
         i + self.nx * (j + self.ny * k)
     }
 
-    pub fn dims(&self) -> [usize; 3] {
+    pub(crate) fn dims(&self) -> [usize; 3] {
         [self.nx, self.ny, self.nz]
     }
 
     /// Maps an unwrapped node coordinate on `axis` into the grid: wraps if periodic, `None`
     /// if it falls outside a non-periodic direction.
     #[inline]
-    pub fn wrap(&self, axis: usize, i: i64) -> Option<usize> {
+    pub(crate) fn wrap(&self, axis: usize, i: i64) -> Option<usize> {
         let n = self.dims()[axis] as i64;
         if self.periodic[axis] {
             Some(i.rem_euclid(n) as usize)
@@ -95,7 +96,11 @@ fn stencil_base<K: DeltaKernel>(x: Real) -> i64 {
 
 /// Marks in `mask` (one flag per grid node) every node in the support of any of `points`:
 /// the nodes [`interpolate`] reads, so a velocity field is needed only there.
-pub fn mark_support<K: DeltaKernel>(grid: &Grid, points: &[Vector3<Real>], mask: &mut [bool]) {
+pub(crate) fn mark_support<K: DeltaKernel>(
+    grid: &Grid,
+    points: &[Vector3<Real>],
+    mask: &mut [bool],
+) {
     assert_eq!(mask.len(), grid.len());
     for x in points {
         let axis = |a: usize, v: Real| {
@@ -170,7 +175,7 @@ pub fn for_each_weight<K: DeltaKernel>(
 }
 
 /// Eq. 2.6: U(X) = Σ_j δ(X − x_j) u(x_j) h³ for one point.
-pub fn interpolate_point<K: DeltaKernel>(
+pub(crate) fn interpolate_point<K: DeltaKernel>(
     grid: &Grid,
     u: [&[Real]; 3],
     x: &Vector3<Real>,

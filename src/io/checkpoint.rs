@@ -5,8 +5,8 @@
 //! | bytes        | field                                                        |
 //! |--------------|--------------------------------------------------------------|
 //! | 12           | magic `b"CAPSULECKPT\0"`                                     |
-//! | 4            | format version `u32` ([`FORMAT_VERSION`])                    |
-//! | 4            | scene key length `u32` (at most [`MAX_KEY_LEN`])             |
+//! | 4            | format version `u32` (`FORMAT_VERSION`)                    |
+//! | 4            | scene key length `u32` (at most `MAX_KEY_LEN`)             |
 //! | key length   | scene key, UTF-8                                             |
 //! | 8            | step `u64`                                                   |
 //! | 8            | payload length `u64`                                         |
@@ -26,11 +26,11 @@ use std::path::{Path, PathBuf};
 use super::hash::{xxh64, HashingWriter, Xxh64};
 
 /// First bytes of every checkpoint.
-pub const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
+pub(crate) const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
 /// Bumped whenever the layout above or the meaning of the payload changes.
-pub const FORMAT_VERSION: u32 = 2;
+pub(crate) const FORMAT_VERSION: u32 = 2;
 /// Longest accepted scene key; a longer length field means a damaged header.
-pub const MAX_KEY_LEN: usize = 1 << 20;
+pub(crate) const MAX_KEY_LEN: usize = 1 << 20;
 
 /// Magic, version and key length: the fixed part before the key.
 const PREFIX_LEN: usize = 12 + 4 + 4;
@@ -41,11 +41,11 @@ const CHECKSUM_LEN: usize = 8;
 /// What [`peek`] reports without reading the payload.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Header {
-    pub magic: [u8; 12],
-    pub version: u32,
-    pub scene_key: String,
+    pub(crate) magic: [u8; 12],
+    pub(crate) version: u32,
+    pub(crate) scene_key: String,
     pub step: u64,
-    pub payload_len: u64,
+    pub(crate) payload_len: u64,
 }
 
 #[derive(Debug, thiserror::Error)]
@@ -206,7 +206,7 @@ impl Write for Counter {
 /// canonically) as `xxh64:` and 16 hex digits. Passing the canonical string itself to
 /// [`write()`] works too and makes a [`CheckpointError::ForeignScene`] message show what
 /// differs.
-pub fn scene_key(canonical_scene: &str) -> String {
+pub(crate) fn scene_key(canonical_scene: &str) -> String {
     format!("xxh64:{:016x}", xxh64(canonical_scene.as_bytes(), 0))
 }
 
@@ -253,7 +253,7 @@ pub fn read<T: DeserializeOwned>(
     Ok((header.step, state))
 }
 
-/// Reads and checks the header only (at most the fixed fields plus [`MAX_KEY_LEN`] bytes),
+/// Reads and checks the header only (at most the fixed fields plus `MAX_KEY_LEN` bytes),
 /// including that the file is long enough for the payload it announces. The checksum is not
 /// verified: that needs the payload, i.e. [`read()`].
 pub fn peek(path: &Path) -> Result<Header, CheckpointError> {

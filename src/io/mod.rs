@@ -5,12 +5,12 @@
 //!
 //! - [`checkpoint`]: a versioned, checksummed binary snapshot of any serde state, tied to the
 //!   scene that wrote it;
-//! - [`vtk`]: XML PolyData (`.vtp`) for the membrane, ImageData (`.vti`) for the lattice, and a
+//! - `vtk`: XML PolyData (`.vtp`) for the membrane, ImageData (`.vti`) for the lattice, and a
 //!   `.pvd` collection that ParaView opens as a time series;
 //! - [`timeseries`]: a CSV of scalar observables, one flushed row per sample, resumable;
 //! - [`RunFolder`]: the names of a run folder's files, and reading them back;
-//! - [`SweepFolder`]: the names of a sweep folder's files (members, report, cluster plan);
-//! - [`ensure_output_dir`]: the run folder, refusing to touch a finished run.
+//! - `SweepFolder`: the names of a sweep folder's files (members, report, cluster plan);
+//! - `ensure_output_dir`: the run folder, refusing to touch a finished run.
 //!
 //! Every file that replaces an older one is written through [`atomic_write`] (temp file in the
 //! same directory, fsync, rename, fsync of the directory), so an interrupted run leaves either
@@ -22,13 +22,13 @@ mod outdir;
 mod run_folder;
 mod sweep_folder;
 pub mod timeseries;
-pub mod vtk;
+pub(crate) mod vtk;
 
-pub use outdir::{
-    ensure_output_dir, is_locked, lock_output_dir, FolderLock, OutputDirError, LOCK_FILE,
-};
-pub use run_folder::{HistoryRow, RunFolder, COLUMNS};
-pub use sweep_folder::SweepFolder;
+pub(crate) use outdir::{ensure_output_dir, is_locked};
+pub use outdir::{lock_output_dir, FolderLock, OutputDirError, LOCK_FILE};
+pub use run_folder::RunFolder;
+pub(crate) use run_folder::{HistoryRow, COLUMNS};
+pub(crate) use sweep_folder::SweepFolder;
 
 use std::fs::{self, File};
 use std::io::{BufWriter, Write};
@@ -47,7 +47,7 @@ pub fn atomic_write(path: &Path, bytes: &[u8]) -> std::io::Result<()> {
 /// Like [`atomic_write`], but the content is produced by `fill` writing into a buffered
 /// stream, so a large payload is never held twice in memory. If `fill` fails, the temp file is
 /// removed and `path` is untouched.
-pub fn atomic_write_with<F>(path: &Path, fill: F) -> std::io::Result<()>
+pub(crate) fn atomic_write_with<F>(path: &Path, fill: F) -> std::io::Result<()>
 where
     F: FnOnce(&mut dyn Write) -> std::io::Result<()>,
 {
@@ -100,7 +100,7 @@ fn temp_path(path: &Path) -> std::io::Result<PathBuf> {
 /// Removes the temp files [`atomic_write`] leaves beside `dir/<name>` for each of `names`
 /// when its process is killed mid-write. Call it only while no other process writes into
 /// `dir` (e.g. when resuming a run). Best effort: a file that cannot be removed stays.
-pub fn remove_stale_temp_files(dir: &Path, names: &[&str]) {
+pub(crate) fn remove_stale_temp_files(dir: &Path, names: &[&str]) {
     let Ok(entries) = fs::read_dir(dir) else {
         return;
     };
@@ -153,7 +153,7 @@ pub(crate) mod testutil {
     use std::path::PathBuf;
 
     /// A fresh, empty scratch folder per test name (tests run in parallel in one process).
-    pub fn scratch(name: &str) -> PathBuf {
+    pub(crate) fn scratch(name: &str) -> PathBuf {
         let dir = std::env::temp_dir().join(format!("capsule-io-{}-{name}", std::process::id()));
         let _ = std::fs::remove_dir_all(&dir);
         std::fs::create_dir_all(&dir).expect("create scratch dir");
@@ -161,7 +161,7 @@ pub(crate) mod testutil {
     }
 
     /// Deterministic xorshift64* bytes for garbage-input tests.
-    pub fn rng_bytes(seed: u64, n: usize) -> Vec<u8> {
+    pub(crate) fn rng_bytes(seed: u64, n: usize) -> Vec<u8> {
         let mut s = seed.wrapping_mul(0x9E37_79B9_7F4A_7C15) | 1;
         (0..n)
             .map(|_| {

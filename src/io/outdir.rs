@@ -81,7 +81,7 @@ pub fn lock_output_dir(path: &Path) -> Result<FolderLock, OutputDirError> {
 
 /// Whether another process holds the folder's lock now (a run in progress), without waiting
 /// and without creating the lock file; `false` for a folder that was never locked.
-pub fn is_locked(path: &Path) -> bool {
+pub(crate) fn is_locked(path: &Path) -> bool {
     let Ok(file) = std::fs::OpenOptions::new()
         .write(true)
         .open(path.join(LOCK_FILE))
@@ -93,12 +93,15 @@ pub fn is_locked(path: &Path) -> bool {
 
 /// How long a busy folder lock is retried before the folder is refused (see
 /// [`lock_output_dir`]).
-pub const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+pub(crate) const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Creates `path` (and its parents) and checks that files can be written in it. Refuses a
 /// folder that already contains `refuse_if_finished` (e.g. `summary.json` of a finished run),
 /// so a finished run is never overwritten; an unfinished one may be resumed into.
-pub fn ensure_output_dir(path: &Path, refuse_if_finished: &str) -> Result<(), OutputDirError> {
+pub(crate) fn ensure_output_dir(
+    path: &Path,
+    refuse_if_finished: &str,
+) -> Result<(), OutputDirError> {
     if path.exists() && !path.is_dir() {
         return Err(OutputDirError::NotADirectory {
             path: path.to_owned(),

@@ -8,7 +8,7 @@
 use std::path::{Path, PathBuf};
 
 /// Columns of `timeseries.csv` (θ in radians).
-pub const COLUMNS: [&str; 11] = [
+pub(crate) const COLUMNS: [&str; 11] = [
     "step",
     "kt",
     "phase",
@@ -24,7 +24,7 @@ pub const COLUMNS: [&str; 11] = [
 
 /// One row of a run's time series as the reports read it back.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub struct HistoryRow {
+pub(crate) struct HistoryRow {
     /// Strain kt.
     pub kt: f64,
     /// Whether the row is in the shear phase.
@@ -45,22 +45,23 @@ impl RunFolder {
     /// The resolved scene.
     pub const SCENE: &'static str = "scene.toml";
     /// The time series.
-    pub const TIMESERIES: &'static str = "timeseries.csv";
+    pub(crate) const TIMESERIES: &'static str = "timeseries.csv";
     /// The last checkpoint (removed when the run finishes).
-    pub const CHECKPOINT: &'static str = "checkpoint.bin";
+    pub(crate) const CHECKPOINT: &'static str = "checkpoint.bin";
     /// The summary; written last, so it marks a finished run.
-    pub const SUMMARY: &'static str = "summary.json";
+    pub(crate) const SUMMARY: &'static str = "summary.json";
     /// The D_xy(kt) plot.
-    pub const PLOT: &'static str = "d_xy.svg";
+    pub(crate) const PLOT: &'static str = "d_xy.svg";
     /// An ensemble member's error.
     pub const FAILED: &'static str = "failed.txt";
     /// The ParaView collection of membrane surfaces.
-    pub const CAPSULE_PVD: &'static str = "capsule.pvd";
+    pub(crate) const CAPSULE_PVD: &'static str = "capsule.pvd";
     /// The ParaView collection of lattice fields.
-    pub const FLUID_PVD: &'static str = "fluid.pvd";
+    pub(crate) const FLUID_PVD: &'static str = "fluid.pvd";
     /// The files written through [`crate::io::atomic_write`] while a run is going, whose temp
     /// files a killed process leaves behind.
-    pub const REPLACED: [&'static str; 3] = [Self::CHECKPOINT, Self::TIMESERIES, Self::SCENE];
+    pub(crate) const REPLACED: [&'static str; 3] =
+        [Self::CHECKPOINT, Self::TIMESERIES, Self::SCENE];
 
     /// The run folder at `dir` (nothing is created).
     pub fn new(dir: impl Into<PathBuf>) -> RunFolder {
@@ -95,25 +96,25 @@ impl RunFolder {
         self.dir.join(Self::FAILED)
     }
     /// `capsule.pvd`.
-    pub fn capsule_pvd(&self) -> PathBuf {
+    pub(crate) fn capsule_pvd(&self) -> PathBuf {
         self.dir.join(Self::CAPSULE_PVD)
     }
     /// `fluid.pvd`.
-    pub fn fluid_pvd(&self) -> PathBuf {
+    pub(crate) fn fluid_pvd(&self) -> PathBuf {
         self.dir.join(Self::FLUID_PVD)
     }
     /// The name of the membrane surface of `step` (relative to the folder, as the `.pvd`
     /// lists it).
-    pub fn capsule_vtp_name(step: u64) -> String {
+    pub(crate) fn capsule_vtp_name(step: u64) -> String {
         format!("capsule_{step:09}.vtp")
     }
     /// The name of the lattice fields of `step`.
-    pub fn fluid_vti_name(step: u64) -> String {
+    pub(crate) fn fluid_vti_name(step: u64) -> String {
         format!("fluid_{step:09}.vti")
     }
     /// Whether `name` is a file a run writes into its folder (its own files, ParaView
     /// output, the lock, and the temp files of an interrupted write).
-    pub fn is_run_file(name: &str) -> bool {
+    pub(crate) fn is_run_file(name: &str) -> bool {
         let own = [
             Self::SCENE,
             Self::TIMESERIES,
@@ -132,7 +133,7 @@ impl RunFolder {
             || own.iter().any(|n| name.starts_with(&format!(".{n}.tmp-")))
     }
     /// The first entry of the folder (by name) that no run writes, if any.
-    pub fn foreign_file(&self) -> Option<String> {
+    pub(crate) fn foreign_file(&self) -> Option<String> {
         let mut names: Vec<String> = std::fs::read_dir(&self.dir)
             .ok()?
             .flatten()
@@ -143,7 +144,7 @@ impl RunFolder {
         names.into_iter().next()
     }
     /// Whether the run finished (its summary is there).
-    pub fn is_finished(&self) -> bool {
+    pub(crate) fn is_finished(&self) -> bool {
         self.summary().exists()
     }
     /// Reads `summary.json`.
@@ -156,7 +157,7 @@ impl RunFolder {
     }
     /// `kt`, phase, `D_xy`, `theta` of every readable row of the time series (empty if the
     /// file is unreadable or lacks a column).
-    pub fn read_history(&self) -> Vec<HistoryRow> {
+    pub(crate) fn read_history(&self) -> Vec<HistoryRow> {
         super::timeseries::read_columns(&self.timeseries(), &["kt", "phase", "D_xy", "theta"])
             .into_iter()
             .filter_map(|r| {

@@ -6,27 +6,23 @@
 //! members, their requests and the options) with `slurm/` holding the job-array scripts
 //! (`<stage>-<group>.sbatch`), the submit scripts (`submit-<stage>.sh`) and `slurm/logs/`.
 
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// A sweep's output folder and the paths in it.
 #[derive(Clone, Debug, PartialEq, Eq)]
-pub struct SweepFolder {
+pub(crate) struct SweepFolder {
     dir: PathBuf,
 }
 
 impl SweepFolder {
     /// The cluster plan.
-    pub const PLAN: &'static str = "plan.json";
+    pub(crate) const PLAN: &'static str = "plan.json";
     /// The report's text.
-    pub const REPORT: &'static str = "ensemble.md";
+    pub(crate) const REPORT: &'static str = "ensemble.md";
 
     /// The sweep folder at `dir` (nothing is created).
     pub fn new(dir: impl Into<PathBuf>) -> SweepFolder {
         SweepFolder { dir: dir.into() }
-    }
-    /// The folder itself.
-    pub fn dir(&self) -> &Path {
-        &self.dir
     }
     /// `runs/`: the members.
     pub fn runs(&self) -> PathBuf {
@@ -49,11 +45,11 @@ impl SweepFolder {
         self.dir.join("slurm")
     }
     /// `slurm/logs/`: one output file per array task.
-    pub fn slurm_logs(&self) -> PathBuf {
+    pub(crate) fn slurm_logs(&self) -> PathBuf {
         self.slurm().join("logs")
     }
     /// The job-array script of one group of a stage (`members` or `twins`).
-    pub fn sbatch_script(&self, stage: &str, group: usize) -> PathBuf {
+    pub(crate) fn sbatch_script(&self, stage: &str, group: usize) -> PathBuf {
         self.slurm().join(format!("{stage}-{group}.sbatch"))
     }
     /// The script that submits every group of a stage.

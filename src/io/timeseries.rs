@@ -1,8 +1,8 @@
 //! CSV time series of scalar observables (`step,kt,phase,D_xy,theta,volume,area,...`).
 //!
-//! The header is fixed at creation. Each [`TimeSeries::append`] writes one whole line in one
+//! The header is fixed at creation. Each `TimeSeries::append` writes one whole line in one
 //! `write` call to an unbuffered file, so an interrupted run leaves every completed row on
-//! disk (at worst a torn last line, which [`TimeSeries::open_for_resume`] drops). Reals are
+//! disk (at worst a torn last line, which `TimeSeries::open_for_resume` drops). Reals are
 //! written as the shortest strings that parse back to the same `f64`.
 
 use std::fs::{File, OpenOptions};
@@ -13,7 +13,7 @@ use super::Shortest;
 
 /// One cell of a row.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub enum Field<'a> {
+pub(crate) enum Field<'a> {
     Int(u64),
     Real(f64),
     /// Free text without `,`, `"` or line breaks (e.g. the phase `shear` / `recovery`).
@@ -38,13 +38,13 @@ impl<'a> From<&'a str> for Field<'a> {
 
 /// What [`TimeSeries::create`] does with an existing non-empty file.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
-pub enum Existing {
+pub(crate) enum Existing {
     Refuse,
     Replace,
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum TimeSeriesError {
+pub(crate) enum TimeSeriesError {
     #[error("time series {}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -73,7 +73,7 @@ pub enum TimeSeriesError {
 
 /// An open CSV time series; every appended row is on disk when `append` returns.
 #[derive(Debug)]
-pub struct TimeSeries {
+pub(crate) struct TimeSeries {
     path: PathBuf,
     file: File,
     columns: usize,
@@ -105,7 +105,7 @@ impl TimeSeries {
     /// the rows with `step <= last_step` (rewritten atomically), drops later rows and a torn
     /// last line, and appends after them. The file's header must equal `header`, and `header`
     /// must have a `step` column.
-    pub fn open_for_resume(
+    pub(crate) fn open_for_resume(
         path: &Path,
         header: &[&str],
         last_step: u64,
@@ -171,12 +171,8 @@ impl TimeSeries {
         })
     }
 
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
     /// Writes one row; it is handed to the OS before this returns (no fsync per row).
-    pub fn append(&mut self, row: &[Field]) -> Result<(), TimeSeriesError> {
+    pub(crate) fn append(&mut self, row: &[Field]) -> Result<(), TimeSeriesError> {
         use std::fmt::Write as _;
         if row.len() != self.columns {
             return Err(TimeSeriesError::RowLength {
@@ -214,7 +210,7 @@ impl TimeSeries {
 /// The named columns of a series written by [`TimeSeries`], row by row, as text: the reader
 /// beside the writer. Empty if the file cannot be read or lacks a column; a row that cannot
 /// be read, or is too short, is skipped.
-pub fn read_columns(path: &Path, columns: &[&str]) -> Vec<Vec<String>> {
+pub(crate) fn read_columns(path: &Path, columns: &[&str]) -> Vec<Vec<String>> {
     let Ok(mut rd) = csv::Reader::from_path(path) else {
         return Vec::new();
     };

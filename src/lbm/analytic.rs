@@ -52,9 +52,3 @@ pub fn layered_couette(
     let total = integral(0.0, h);
     u_bottom + (u_top - u_bottom) * integral(0.0, y) / total
 }
-
-/// Amplitude of a decaying shear wave u_x = U sin(2πy/L) e^{−ν(2π/L)² t}.
-pub fn shear_wave_amplitude(u0: Real, nu: Real, l: Real, t: Real) -> Real {
-    let k = 2.0 * std::f64::consts::PI / l;
-    u0 * (-nu * k * k * t).exp()
-}

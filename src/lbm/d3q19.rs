@@ -9,7 +9,7 @@
 use crate::Real;
 
 /// Number of discrete velocities.
-pub const Q: usize = 19;
+pub(crate) const Q: usize = 19;
 
 /// Discrete velocities c_i.
 pub const C: [[i32; 3]; Q] = [
@@ -58,13 +58,15 @@ pub const W: [Real; Q] = [
 ];
 
 /// Index of the opposite velocity: c_OPP[i] = −c_i.
-pub const OPP: [usize; Q] = [
+pub(crate) const OPP: [usize; Q] = [
     0, 2, 1, 4, 3, 6, 5, 10, 9, 8, 7, 14, 13, 12, 11, 18, 17, 16, 15,
 ];
 
 /// Lattice speed of sound squared.
-pub const CS2: Real = 1.0 / 3.0;
+#[cfg(test)]
+pub(crate) const CS2: Real = 1.0 / 3.0;
 
+#[cfg(test)]
 const fn row(k: usize, c: [i32; 3]) -> i32 {
     let [x, y, z] = c;
     let c2 = x * x + y * y + z * z;
@@ -91,6 +93,7 @@ const fn row(k: usize, c: [i32; 3]) -> i32 {
     }
 }
 
+#[cfg(test)]
 const fn build_m() -> [[i32; Q]; Q] {
     let mut m = [[0; Q]; Q];
     let mut k = 0;
@@ -106,8 +109,10 @@ const fn build_m() -> [[i32; Q]; Q] {
 }
 
 /// The moment matrix **M** (integer entries): m_k = Σ_i M[k][i] f_i.
-pub const M: [[i32; Q]; Q] = build_m();
+#[cfg(test)]
+pub(crate) const M: [[i32; Q]; Q] = build_m();
 
+#[cfg(test)]
 const fn build_norms() -> [i32; Q] {
     let mut n = [0; Q];
     let mut k = 0;
@@ -123,10 +128,12 @@ const fn build_norms() -> [i32; Q] {
 }
 
 /// Squared row norms of **M**; since the rows are orthogonal, M⁻¹ = Mᵀ diag(1/NORM2).
-pub const NORM2: [i32; Q] = build_norms();
+#[cfg(test)]
+pub(crate) const NORM2: [i32; Q] = build_norms();
 
 /// M⁻¹ as floating point: M_INV[i][k] = M[k][i] / NORM2[k].
-pub fn m_inv() -> [[Real; Q]; Q] {
+#[cfg(test)]
+pub(crate) fn m_inv() -> [[Real; Q]; Q] {
     let mut out = [[0.0; Q]; Q];
     for i in 0..Q {
         for k in 0..Q {
@@ -138,14 +145,15 @@ pub fn m_inv() -> [[Real; Q]; Q] {
 
 /// Moment-space weights that make the MRT equilibria those of the BGK equilibrium
 /// (d'Humières 2002): ε_eq = w_ε ρ + w_εj j²/ρ, π_eq = w_xx p_eq.
-pub const W_EPS: Real = 3.0;
-pub const W_EPSJ: Real = -11.0 / 2.0;
-pub const W_XX: Real = -0.5;
+pub(crate) const W_EPS: Real = 3.0;
+pub(crate) const W_EPSJ: Real = -11.0 / 2.0;
+pub(crate) const W_XX: Real = -0.5;
 
 /// Equilibrium moments for density ρ and momentum j (compressible form, j²/ρ), the BGK
 /// equilibrium f_eq = w ρ (1 + 3 c·u + 9/2 (c·u)² − 3/2 u²) mapped by **M**.
+#[cfg(test)]
 #[allow(non_snake_case)]
-pub fn equilibrium_moments(rho: Real, j: [Real; 3]) -> [Real; Q] {
+pub(crate) fn equilibrium_moments(rho: Real, j: [Real; 3]) -> [Real; Q] {
     let [jx, jy, jz] = j;
     let inv = 1.0 / rho;
     let jj = (jx * jx + jy * jy + jz * jz) * inv;
@@ -175,7 +183,7 @@ pub fn equilibrium_moments(rho: Real, j: [Real; 3]) -> [Real; Q] {
 }
 
 /// BGK equilibrium populations f_eq(ρ, u).
-pub fn equilibrium(rho: Real, u: [Real; 3]) -> [Real; Q] {
+pub(crate) fn equilibrium(rho: Real, u: [Real; 3]) -> [Real; Q] {
     let uu = u[0] * u[0] + u[1] * u[1] + u[2] * u[2];
     let mut f = [0.0; Q];
     for i in 0..Q {
@@ -186,7 +194,8 @@ pub fn equilibrium(rho: Real, u: [Real; 3]) -> [Real; Q] {
 }
 
 /// m = M f with the full matrix (the reference against which the fast kernel is tested).
-pub fn moments_naive(f: &[Real; Q]) -> [Real; Q] {
+#[cfg(test)]
+pub(crate) fn moments_naive(f: &[Real; Q]) -> [Real; Q] {
     let mut m = [0.0; Q];
     for k in 0..Q {
         for i in 0..Q {

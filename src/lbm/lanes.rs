@@ -1,4 +1,4 @@
-//! Fixed-width lanes of f64: the collision kernel is written once over a [`Lane`] and runs on
+//! Fixed-width lanes of f64: the collision kernel is written once over a `Lane` and runs on
 //! one cell (`Real`) or on `L` consecutive cells of a row (`Lanes<L>`), which LLVM maps to the
 //! machine's vector unit. Each lane does exactly the scalar arithmetic, in the same order, so a
 //! cell's result does not depend on whether it went through the scalar or the vector path.
@@ -7,7 +7,7 @@ use crate::Real;
 use std::ops::{Add, Mul, Neg, Sub};
 
 /// The arithmetic the collision kernel needs.
-pub trait Lane:
+pub(crate) trait Lane:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
 {
     fn splat(v: Real) -> Self;
@@ -28,26 +28,15 @@ impl Lane for Real {
 /// `L` cells side by side.
 #[derive(Clone, Copy, Debug, PartialEq)]
 #[repr(C, align(64))]
-pub struct Lanes<const L: usize>(pub [Real; L]);
+pub(crate) struct Lanes<const L: usize>(pub [Real; L]);
 
 impl<const L: usize> Lanes<L> {
-    /// Loads `L` consecutive values starting at `s[0]`.
-    #[inline(always)]
-    pub fn load(s: &[Real]) -> Self {
-        let mut a = [0.0; L];
-        a.copy_from_slice(&s[..L]);
-        Lanes(a)
-    }
-    #[inline(always)]
-    pub fn store(self, s: &mut [Real]) {
-        s[..L].copy_from_slice(&self.0);
-    }
     /// Loads `L` values from `p`.
     ///
     /// # Safety
     /// `p..p+L` must be readable.
     #[inline(always)]
-    pub unsafe fn load_ptr(p: *const Real) -> Self {
+    pub(crate) unsafe fn load_ptr(p: *const Real) -> Self {
         Lanes(std::ptr::read_unaligned(p as *const [Real; L]))
     }
     /// Stores the `L` values at `p`.
@@ -55,7 +44,7 @@ impl<const L: usize> Lanes<L> {
     /// # Safety
     /// `p..p+L` must be writable and not aliased.
     #[inline(always)]
-    pub unsafe fn store_ptr(self, p: *mut Real) {
+    pub(crate) unsafe fn store_ptr(self, p: *mut Real) {
         std::ptr::write_unaligned(p as *mut [Real; L], self.0)
     }
 }

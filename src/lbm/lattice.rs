@@ -1,10 +1,10 @@
 //! The lattice: parameters, populations, the optional per-cell force and viscosity, and one
 //! step. This is the only place that knows how populations are laid out in memory
-//! ([`Lattice::idx`] and, for the in-place pattern, where a step has moved them).
+//! (`Lattice::idx` and, for the in-place pattern, where a step has moved them).
 //!
 //! Layout: structure of arrays, population `i` of cell `c` at `i * stride + c`, cell
 //! `c = x + nx (y + ny z)`, with the population stride padded past the cell count (see
-//! [`population_stride`]), so that the 19 read and 19 write streams of a sweep never fall on
+//! `population_stride`), so that the 19 read and 19 write streams of a sweep never fall on
 //! the same 4 KiB offset (4K aliasing stalls).
 //!
 //! The **logical state** is the post-collision populations f*_i(c), in that layout: what
@@ -21,17 +21,17 @@
 //! behind the first and last rows (at y = −½ and y = ny − ½ in node coordinates) moving with
 //! the given velocities (Ladd 1994: f_i = f*_ī + 6 w_i ρ₀ c_i·u_w, ρ₀ = 1). With walls moving at
 //! ∓kH/2 (H = ny) this gives the simple shear u = k(y − H/2) of paper eq. 3.1, with the node j at
-//! y = j + ½ ([`super::rows`]).
+//! y = j + ½ (`super::rows`).
 
 use super::d3q19::{self, C, OPP, Q, W};
 use super::mrt;
 use super::params::param_err;
+pub(crate) use super::params::{checked_rate, MAX_TAU, MIN_TAU_EXCESS};
 pub use super::params::{
-    checked_rate, Boundary, Dims, LatticeParams, LbmError, Precision, StreamPattern, MAX_TAU,
-    MAX_WALL_SPEED, MIN_TAU_EXCESS,
+    Boundary, Dims, LatticeParams, LbmError, Precision, StreamPattern, MAX_WALL_SPEED,
 };
 use super::rows::{row_sources, RowSources};
-pub use super::storage::population_stride;
+pub(crate) use super::storage::population_stride;
 use super::storage::{alloc_array, Pops, Storage, Stored};
 use super::stream_collide::{self, Inputs, Pass};
 use crate::Real;
@@ -85,7 +85,7 @@ impl Lattice {
         Ok(lat)
     }
 
-    pub fn params(&self) -> &LatticeParams {
+    pub(crate) fn params(&self) -> &LatticeParams {
         &self.params
     }
     pub fn dims(&self) -> Dims {
@@ -95,7 +95,7 @@ impl Lattice {
     pub fn time(&self) -> u64 {
         self.time
     }
-    pub fn set_time(&mut self, t: u64) {
+    pub(crate) fn set_time(&mut self, t: u64) {
         self.time = t;
     }
     /// The uniform viscous rate s_ν = 1/τ.
@@ -106,7 +106,7 @@ impl Lattice {
     /// Offset of population `i` of cell `cell` in the logical layout: the one indexing
     /// function.
     #[inline(always)]
-    pub fn idx(&self, i: usize, cell: usize) -> usize {
+    pub(crate) fn idx(&self, i: usize, cell: usize) -> usize {
         i * self.stride + cell
     }
 
@@ -140,12 +140,12 @@ impl Lattice {
     }
 
     /// Turns on the per-cell force field (zero) and returns its components (fx, fy, fz).
-    /// Panics if the allocation is refused: [`Lattice::try_force_mut`] reports it instead.
+    /// Panics if the allocation is refused: `Lattice::try_force_mut` reports it instead.
     pub fn force_mut(&mut self) -> &mut [Vec<Real>; 3] {
         self.try_force_mut().unwrap_or_else(|e| panic!("{e}"))
     }
     /// [`Lattice::force_mut`], with a refused allocation as an error naming the field.
-    pub fn try_force_mut(&mut self) -> Result<&mut [Vec<Real>; 3], LbmError> {
+    pub(crate) fn try_force_mut(&mut self) -> Result<&mut [Vec<Real>; 3], LbmError> {
         if self.force.is_none() {
             let n = self.n;
             let what = "force field (one of its three components)";
@@ -172,18 +172,15 @@ impl Lattice {
             *a = active(r % ny, r / ny);
         }
     }
-    pub fn force_rows(&self) -> &[bool] {
-        &self.force_rows
-    }
 
     /// Turns on the per-cell viscous rate field (filled with the uniform s_ν) and returns it.
     /// Values must lie in (0, 2); [`Lattice::check_rate_field`] verifies that.
-    /// Panics if the allocation is refused: [`Lattice::try_s_nu_field_mut`] reports it.
+    /// Panics if the allocation is refused: `Lattice::try_s_nu_field_mut` reports it.
     pub fn s_nu_field_mut(&mut self) -> &mut Vec<Real> {
         self.try_s_nu_field_mut().unwrap_or_else(|e| panic!("{e}"))
     }
     /// [`Lattice::s_nu_field_mut`], with a refused allocation as an error naming the field.
-    pub fn try_s_nu_field_mut(&mut self) -> Result<&mut Vec<Real>, LbmError> {
+    pub(crate) fn try_s_nu_field_mut(&mut self) -> Result<&mut Vec<Real>, LbmError> {
         if self.s_nu_field.is_none() {
             let mut v = alloc_array(self.n, "viscosity (relaxation-rate) field")?;
             v.iter_mut().for_each(|x| *x = self.s_nu);
@@ -202,9 +199,6 @@ impl Lattice {
     }
     pub fn s_nu_field(&self) -> Option<&[Real]> {
         self.s_nu_field.as_deref()
-    }
-    pub fn clear_s_nu_field(&mut self) {
-        self.s_nu_field = None;
     }
     /// Refuses a viscosity field with a rate outside the stable range, naming the cell.
     pub fn check_rate_field(&self) -> Result<(), LbmError> {
@@ -250,7 +244,7 @@ impl Lattice {
 
     /// The pre-collision populations of node (x, y, z) at the current time (streamed from the
     /// post-collision state).
-    pub fn pre_collision(&self, x: usize, y: usize, z: usize) -> [Real; Q] {
+    pub(crate) fn pre_collision(&self, x: usize, y: usize, z: usize) -> [Real; Q] {
         let rs = self.row_sources(y, z);
         let c = self.params.dims.cell(x, y, z);
         match &self.storage {
@@ -283,7 +277,7 @@ impl Lattice {
     /// x and z, and in y when the lattice is periodic; rows outside the walls give zero), of
     /// `size` nodes, x fastest, written into `u` (each of length size[0]·size[1]·size[2]).
     /// This is what the immersed boundary reads: only the nodes near the membrane.
-    pub fn velocity_box(&self, origin: [i64; 3], size: [usize; 3], u: [&mut [Real]; 3]) {
+    pub(crate) fn velocity_box(&self, origin: [i64; 3], size: [usize; 3], u: [&mut [Real]; 3]) {
         match &self.storage {
             Storage::F64(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
             Storage::F32(a, _) => self.velocity_box_in(a.get(), origin, size, None, u),
@@ -293,7 +287,7 @@ impl Lattice {
     /// [`Lattice::velocity_box`] on the nodes of the box where `mask` is set only (the
     /// others get zero): the immersed boundary needs the velocity only in its kernels'
     /// support, a shell around the membrane.
-    pub fn velocity_box_masked(
+    pub(crate) fn velocity_box_masked(
         &self,
         origin: [i64; 3],
         size: [usize; 3],
@@ -369,7 +363,7 @@ impl Lattice {
 
     /// Changes the wall velocities (starting or stopping the shear); validated like
     /// [`LatticeParams::validate`].
-    pub fn set_boundary(&mut self, boundary: Boundary) -> Result<(), LbmError> {
+    pub(crate) fn set_boundary(&mut self, boundary: Boundary) -> Result<(), LbmError> {
         let p = LatticeParams {
             boundary,
             ..self.params
@@ -492,7 +486,7 @@ impl Lattice {
     /// [`Lattice::populations`], for f32 the stored deviations f − w_i widened to f64 (exact).
     /// [`Lattice::set_stored_populations`] restores them bit for bit: what a checkpoint needs
     /// (f32 populations through f64 f = w_i + δ and back lose the deviations below 2⁻⁵⁴).
-    pub fn stored_populations(&self) -> Cow<'_, [Real]> {
+    pub(crate) fn stored_populations(&self) -> Cow<'_, [Real]> {
         match &self.storage {
             Storage::F64(..) => self.populations(),
             Storage::F32(a, _) => Cow::Owned(self.export(a.get(), |v, _| f32::raw(v))),
@@ -500,7 +494,7 @@ impl Lattice {
     }
 
     /// The inverse of [`Lattice::stored_populations`].
-    pub fn set_stored_populations(&mut self, f: &[Real]) -> Result<(), LbmError> {
+    pub(crate) fn set_stored_populations(&mut self, f: &[Real]) -> Result<(), LbmError> {
         self.set_with(f, |v, _| f64::from_raw(v), |v, _| f32::from_raw(v))
     }
 
@@ -585,7 +579,7 @@ impl Lattice {
         self.time += 1;
     }
 
-    /// A plain reference step: one cell at a time with [`Lattice::pre_collision`] and the
+    /// A plain reference step: one cell at a time with `Lattice::pre_collision` and the
     /// scalar kernel, into a fresh logical state. The fast passes are tested against it.
     pub fn step_reference(&mut self) {
         let d = self.params.dims;

@@ -12,11 +12,11 @@
 //! `lattice` (the state and its readers), `analytic` (exact solutions).
 
 pub mod analytic;
-pub mod d3q19;
+pub(crate) mod d3q19;
 pub mod lanes;
 pub mod lattice;
-pub mod mrt;
-pub mod params;
+pub(crate) mod mrt;
+pub(crate) mod params;
 pub(crate) mod rows;
 pub mod storage;
 pub mod stream_collide;

@@ -5,7 +5,7 @@
 //! physics of one cell. The kernel is generic over a [`Lane`] so the same code collides one cell (`Real`)
 //! or a row segment of cells at once.
 
-use super::d3q19::{self, Q, W_EPS, W_EPSJ, W_XX};
+use super::d3q19::{Q, W_EPS, W_EPSJ, W_XX};
 use super::lanes::Lane;
 use crate::Real;
 use serde::{Deserialize, Serialize};
@@ -17,13 +17,13 @@ pub struct Rates {
     /// energy e (sets the bulk viscosity)
     pub s_e: Real,
     /// energy square ε
-    pub s_eps: Real,
+    pub(crate) s_eps: Real,
     /// energy flux q
-    pub s_q: Real,
+    pub(crate) s_q: Real,
     /// the fourth-order π moments
-    pub s_pi: Real,
+    pub(crate) s_pi: Real,
     /// the third-order m moments
-    pub s_m: Real,
+    pub(crate) s_m: Real,
 }
 
 impl Rates {
@@ -37,7 +37,8 @@ impl Rates {
     };
 
     /// The rates that make MRT collapse to BGK with relaxation rate `s` (all equal).
-    pub fn bgk(s: Real) -> Rates {
+    #[cfg(test)]
+    pub(crate) fn bgk(s: Real) -> Rates {
         Rates {
             s_e: s,
             s_eps: s,
@@ -73,7 +74,7 @@ pub fn rate_of_viscosity(nu: Real) -> Real {
 
 /// Density and momentum j = Σ c_i f_i of one cell (no force correction).
 #[inline(always)]
-pub fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
+pub(crate) fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
     let rho = f[0]
         + f[1]
         + f[2]
@@ -107,7 +108,7 @@ pub fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
 /// holds the two together.
 #[inline(always)]
 #[allow(non_snake_case)]
-pub fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s_nu: T, r: &Rates) {
+pub(crate) fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s_nu: T, r: &Rates) {
     let s = T::splat;
     // Partial sums shared by several moments.
     let sx = f[1] + f[2];
@@ -283,7 +284,7 @@ pub fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s_nu: T,
 }
 
 /// The pure per-cell kernel: collides one cell with the chosen forcing scheme.
-pub fn collide_cell(
+pub(crate) fn collide_cell(
     f: &mut [Real; Q],
     force: [Real; 3],
     s_nu: Real,
@@ -298,8 +299,15 @@ pub fn collide_cell(
 
 /// The same collision written with the full matrices M and M⁻¹ and, for Guo, the source built
 /// in population space: the reference for the fast kernel.
-pub fn collide_naive(f: &mut [Real; Q], force: [Real; 3], s_nu: Real, r: &Rates, forcing: Forcing) {
-    use d3q19::{C, W};
+#[cfg(test)]
+pub(crate) fn collide_naive(
+    f: &mut [Real; Q],
+    force: [Real; 3],
+    s_nu: Real,
+    r: &Rates,
+    forcing: Forcing,
+) {
+    use super::d3q19::{self, C, W};
     let m = d3q19::moments_naive(f);
     let rho = m[0];
     let jp = [

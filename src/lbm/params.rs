@@ -13,10 +13,10 @@ pub const MAX_WALL_SPEED: Real = 0.1 / 1.732_050_807_568_877_2;
 /// Largest relaxation time accepted. The collision is linearly stable for any τ > ½; large τ is
 /// stable but inaccurate (the Poiseuille wall slip C grows with τ, measured C = 0.216 at τ = 10), so τ beyond
 /// this is refused as a likely unit error.
-pub const MAX_TAU: Real = 100.0;
+pub(crate) const MAX_TAU: Real = 100.0;
 /// Smallest accepted τ − ½: closer to ½ the viscosity is below 3e-6 and a lattice of any size
 /// this code runs is under-resolved.
-pub const MIN_TAU_EXCESS: Real = 1e-5;
+pub(crate) const MIN_TAU_EXCESS: Real = 1e-5;
 
 /// Invalid lattice input, naming the parameter and the bound it broke.
 #[derive(Debug, Error, Clone, PartialEq)]
@@ -46,7 +46,7 @@ pub(crate) fn param_err(
 }
 
 /// Checks that τ is a valid relaxation time and returns s_ν = 1/τ.
-pub fn checked_rate(name: &'static str, tau: Real) -> Result<Real, LbmError> {
+pub(crate) fn checked_rate(name: &'static str, tau: Real) -> Result<Real, LbmError> {
     if !tau.is_finite() {
         return Err(param_err(name, tau, "must be finite"));
     }

@@ -13,7 +13,7 @@ use crate::Real;
 pub(crate) struct RowSources {
     pub base: [usize; Q],
     pub shift: [isize; Q],
-    pub corr: [Real; Q],
+    pub(crate) corr: [Real; Q],
 }
 
 /// Where row (y, z) pulls each population from (periodic wrap in y and z, bounce-back at

@@ -9,12 +9,12 @@ use crate::Real;
 
 /// Cells per vector chunk of the stream-collide passes (4 f64 = one AVX2 register; measured
 /// faster than 8 here, which spills more of the kernel's ~60 live values).
-pub const LANES: usize = 4;
+pub(crate) const LANES: usize = 4;
 
 /// Distance between populations in the arrays: the cell count rounded up to 8, plus a row and
 /// 72 values, which puts consecutive populations on different 4 KiB offsets (the C reference
 /// kernel of `../shared/tools/perf` pads the same way).
-pub fn population_stride(d: Dims) -> usize {
+pub(crate) fn population_stride(d: Dims) -> usize {
     d.cells().div_ceil(8) * 8 + d.nx.div_ceil(8) * 8 + 72
 }
 

@@ -1,16 +1,16 @@
-//! The stream-collide passes: run the one-cell kernel [`super::mrt::collide`] over the
+//! The stream-collide passes: run the one-cell kernel `super::mrt::collide` over the
 //! lattice, fused with streaming, in parallel over rows (rayon).
 //!
-//! Three passes, one loop ([`run`]); they differ only in where a cell reads population i
+//! Three passes, one loop (`sweep`); they differ only in where a cell reads population i
 //! and where it writes its post-collision f*_j (slot (i, c) is population i of cell c;
-//! `src(i, c)` is where [`row_sources`] says c pulls population i from: the neighbour c − c_i,
+//! `src(i, c)` is where `row_sources` says c pulls population i from: the neighbour c − c_i,
 //! or (i reversed, c) behind a wall):
 //!
 //! | pass | reads f_i of cell c | writes f*_j of cell c |
 //! |---|---|---|
-//! | [`Pass::TwoArray`] | `src(i, c)` in the first array | (j, c) in the second |
-//! | [`Pass::Neighbour`] (in place, natural layout) | `src(i, c)` | `src(j̄, c)` |
-//! | [`Pass::Local`] (in place, after a neighbour pass) | (ī, c) | (j, c) |
+//! | `Pass::TwoArray` | `src(i, c)` in the first array | (j, c) in the second |
+//! | `Pass::Neighbour` (in place, natural layout) | `src(i, c)` | `src(j̄, c)` |
+//! | `Pass::Local` (in place, after a neighbour pass) | (ī, c) | (j, c) |
 //!
 //! In the neighbour pass cell c writes exactly the 19 slots it read (f*_j goes where f_j̄
 //! came from), so the pass is in place and every slot belongs to one cell: rows are
@@ -24,7 +24,7 @@
 //! arithmetic per lane as the scalar kernel); the two cells next to the periodic x faces take
 //! the scalar path with wrap-around. The force field and viscosity field are compile-time
 //! options, so a run without them does not pay for them; so is the storage type
-//! ([`Stored`]: f64, or f32 deviations loaded to f64 before the kernel).
+//! (`Stored`: f64, or f32 deviations loaded to f64 before the kernel).
 
 use super::d3q19::{OPP, Q, W};
 use super::lanes::{Lane, Lanes};
@@ -48,14 +48,14 @@ pub(crate) enum Pass {
 
 /// What a pass reads besides the populations.
 pub(crate) struct Inputs<'a> {
-    pub params: &'a LatticeParams,
+    pub(crate) params: &'a LatticeParams,
     pub force: Option<&'a [Vec<Real>; 3]>,
     pub field: Option<&'a [Real]>,
     pub s_nu: Real,
-    pub stride: usize,
-    pub force_rows: &'a [bool],
+    pub(crate) stride: usize,
+    pub(crate) force_rows: &'a [bool],
     /// Rows whose rate field may differ from `s_nu` (the others are swept with `s_nu`).
-    pub field_rows: &'a [bool],
+    pub(crate) field_rows: &'a [bool],
 }
 
 #[derive(Clone, Copy)]

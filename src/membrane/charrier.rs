@@ -113,11 +113,7 @@ impl Membrane {
         &self.mesh
     }
 
-    pub fn law(&self) -> &Law {
-        &self.law
-    }
-
-    pub fn bending(&self) -> Option<&Helfrich> {
+    pub(crate) fn bending(&self) -> Option<&Helfrich> {
         self.bending.as_ref()
     }
 
@@ -127,7 +123,10 @@ impl Membrane {
     }
 
     /// Restores a checkpointed history.
-    pub fn set_history(&mut self, history: Vec<ElementHistory>) -> Result<(), MembraneError> {
+    pub(crate) fn set_history(
+        &mut self,
+        history: Vec<ElementHistory>,
+    ) -> Result<(), MembraneError> {
         if history.len() != self.history.len() {
             return Err(MembraneError::HistoryLength {
                 expected: self.history.len(),
@@ -198,7 +197,7 @@ impl Membrane {
     /// Elastic plus viscous (membrane viscosity) forces of the finite elements.
     /// `commit` advances the history.
     #[allow(non_snake_case)]
-    pub fn elastic_forces(
+    pub(crate) fn elastic_forces(
         &mut self,
         positions: &[Vector3<Real>],
         dt: Real,

@@ -34,9 +34,9 @@ pub fn volume(positions: &[Vector3<Real>], triangles: &[[u32; 3]]) -> Real {
 /// Volume, centroid and central second moment `M = ∫ (x − c)(x − c)ᵀ dV` of the enclosed solid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VolumeMoments {
-    pub volume: Real,
-    pub centroid: Vector3<Real>,
-    pub second_moment: Matrix3<Real>,
+    pub(crate) volume: Real,
+    pub(crate) centroid: Vector3<Real>,
+    pub(crate) second_moment: Matrix3<Real>,
 }
 
 impl VolumeMoments {

@@ -62,7 +62,7 @@ pub enum CurvatureFit {
 /// Helfrich force kernel with its per-node scratch (curvatures, normals, areas).
 #[derive(Clone, Debug)]
 pub struct Helfrich {
-    pub params: Bending,
+    pub(crate) params: Bending,
     kappa: Vec<Real>,
     kappa_g: Vec<Real>,
     normal: Vec<Vector3<Real>>,
@@ -164,7 +164,8 @@ impl Helfrich {
     pub fn kappa_g(&self) -> &[Real] {
         &self.kappa_g
     }
-    pub fn normals(&self) -> &[Vector3<Real>] {
+    #[cfg(test)]
+    pub(crate) fn normals(&self) -> &[Vector3<Real>] {
         &self.normal
     }
     pub fn areas(&self) -> &[Real] {

@@ -81,7 +81,7 @@ impl Law {
         }
     }
 
-    pub fn has_history(&self) -> bool {
+    pub(crate) fn has_history(&self) -> bool {
         !matches!(self, Law::NeoHookean { .. })
     }
 }
@@ -98,7 +98,7 @@ pub struct ElementHistory {
     pub I_J: Real,
     /// G and J⁻² at the last committed step, for the increments of eq. 2.15.
     pub G_prev: [Real; 3],
-    pub Jm2_prev: Real,
+    pub(crate) Jm2_prev: Real,
 }
 
 impl Default for ElementHistory {
@@ -118,8 +118,8 @@ impl Default for ElementHistory {
 /// gain = τ₁(1 − e^{−dt/τ₁})/dt. dt = 0 is the limit of an instantaneous jump (gain = 1).
 #[derive(Clone, Copy, Debug)]
 pub struct Recurrence {
-    pub decay: Real,
-    pub gain: Real,
+    pub(crate) decay: Real,
+    pub(crate) gain: Real,
 }
 
 impl Recurrence {

@@ -13,10 +13,10 @@ use serde::{Deserialize, Serialize};
 use std::collections::HashMap;
 
 /// Highest icosphere level accepted (20·4⁶ = 81920 triangles).
-pub const MAX_LEVEL: u32 = 6;
+pub(crate) const MAX_LEVEL: u32 = 6;
 
 /// No triangle across this edge (an open sheet's boundary).
-pub const NO_NEIGHBOUR: u32 = u32::MAX;
+pub(crate) const NO_NEIGHBOUR: u32 = u32::MAX;
 
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MeshError {
@@ -245,7 +245,7 @@ impl Mesh {
         self.vertices.len()
     }
 
-    pub fn n_triangles(&self) -> usize {
+    pub(crate) fn n_triangles(&self) -> usize {
         self.triangles.len()
     }
 
@@ -256,12 +256,12 @@ impl Mesh {
     }
 
     /// Triangles across the edges `(t[0], t[1])`, `(t[1], t[2])`, `(t[2], t[0])`.
-    pub fn triangle_neighbours(&self, t: usize) -> [u32; 3] {
+    pub(crate) fn triangle_neighbours(&self, t: usize) -> [u32; 3] {
         self.tri_neighbours[t]
     }
 
     /// Every edge is shared by exactly two triangles.
-    pub fn is_closed(&self) -> bool {
+    pub(crate) fn is_closed(&self) -> bool {
         self.closed
     }
 }

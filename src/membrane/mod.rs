@@ -1,6 +1,6 @@
 //! The capsule membrane (paper §2.4–2.5): the icosahedral mesh ([`mesh`]), global geometry and
 //! the Taylor deformation ([`geometry`]), constitutive laws with membrane viscosity
-//! ([`laws`], eqs. 2.11–2.15), finite elements in a common plane ([`charrier`], eq. 2.16) and
+//! ([`laws`], eqs. 2.11–2.15), finite elements in a common plane (`charrier`, eq. 2.16) and
 //! Helfrich bending ([`helfrich`], eqs. 2.17–2.21).
 //!
 //! Nodal forces everywhere are the forces the membrane exerts on its nodes (restoring: minus
@@ -9,12 +9,12 @@
 //! Use: build a [`Mesh`] (e.g. [`Mesh::icosphere`]), then
 //! `Membrane::new(mesh, Law::StandardLinearSolid { e_s, e_m, mu_s }, Some(Bending::new(e_b, c0)))`;
 //! each step call [`Membrane::forces`] with the node positions and the time step (it advances
-//! the viscoelastic history once). [`Membrane::elastic_forces`] and
+//! the viscoelastic history once). `Membrane::elastic_forces` and
 //! [`Membrane::bending_forces`] give the contributions, [`Membrane::forces_no_update`] a pure
-//! evaluation, [`Membrane::history`]/[`Membrane::set_history`] the checkpointable state.
+//! evaluation, [`Membrane::history`]/`Membrane::set_history` the checkpointable state.
 //! [`VolumeMoments::of`] gives volume, centroid, inertia and the Taylor deformation.
 
-pub mod charrier;
+pub(crate) mod charrier;
 pub mod geometry;
 pub mod helfrich;
 pub mod laws;

@@ -19,7 +19,7 @@ use std::path::Path;
 
 /// The Okabe–Ito colours used, in order (blue, vermillion, bluish green, reddish purple,
 /// orange, sky blue, black).
-pub const PALETTE: [RGBColor; 7] = [
+pub(crate) const PALETTE: [RGBColor; 7] = [
     RGBColor(0, 114, 178),
     RGBColor(213, 94, 0),
     RGBColor(0, 158, 115),
@@ -40,7 +40,7 @@ pub enum Marker {
 }
 
 /// The shapes given in turn to series that do not choose one.
-pub const MARKERS: [Marker; 5] = [
+pub(crate) const MARKERS: [Marker; 5] = [
     Marker::Circle,
     Marker::Square,
     Marker::Triangle,
@@ -50,7 +50,7 @@ pub const MARKERS: [Marker; 5] = [
 
 /// How one series is drawn.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Style {
+pub(crate) enum Style {
     /// A curve (a time series, a fit): no markers.
     Line,
     /// Data points: markers only.
@@ -62,17 +62,17 @@ pub enum Style {
 /// One named curve of (x, y) pairs.
 #[derive(Clone, Debug)]
 pub struct Series {
-    pub name: String,
-    pub points: Vec<(f64, f64)>,
-    pub style: Style,
+    pub(crate) name: String,
+    pub(crate) points: Vec<(f64, f64)>,
+    pub(crate) style: Style,
     /// Index into [`PALETTE`]; `None`: the series' position.
-    pub color: Option<usize>,
-    /// `None`: the next shape of [`MARKERS`] (for series with markers).
+    pub(crate) color: Option<usize>,
+    /// `None`: the next shape of `MARKERS` (for series with markers).
     pub marker: Option<Marker>,
     /// A dashed line, drawn over the solid curves (fits, references).
-    pub dashed: bool,
+    pub(crate) dashed: bool,
     /// A label beside each point (same order as `points`; may be shorter).
-    pub labels: Vec<String>,
+    pub(crate) labels: Vec<String>,
 }
 
 impl Series {
@@ -96,26 +96,26 @@ impl Series {
         Self::new(name, points, Style::Points)
     }
     /// Data points joined by a line.
-    pub fn line_points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
+    pub(crate) fn line_points(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Self::new(name, points, Style::LinePoints)
     }
     /// A fit or model curve: dashed.
     pub fn fit(name: impl Into<String>, points: Vec<(f64, f64)>) -> Self {
         Self::new(name, points, Style::Line).dashed()
     }
-    pub fn color(mut self, i: usize) -> Self {
+    pub(crate) fn color(mut self, i: usize) -> Self {
         self.color = Some(i);
         self
     }
-    pub fn marker(mut self, m: Marker) -> Self {
+    pub(crate) fn marker(mut self, m: Marker) -> Self {
         self.marker = Some(m);
         self
     }
-    pub fn dashed(mut self) -> Self {
+    pub(crate) fn dashed(mut self) -> Self {
         self.dashed = true;
         self
     }
-    pub fn labels(mut self, l: Vec<String>) -> Self {
+    pub(crate) fn labels(mut self, l: Vec<String>) -> Self {
         self.labels = l;
         self
     }
@@ -123,7 +123,7 @@ impl Series {
 
 /// Axis scaling.
 #[derive(Clone, Copy, Debug, PartialEq)]
-pub enum Scale {
+pub(crate) enum Scale {
     Linear,
     /// A logarithmic axis (non-positive values are left out).
     Log10,
@@ -132,18 +132,18 @@ pub enum Scale {
 /// A plot description: title, caption, axis labels and scales, and the series.
 #[derive(Clone, Debug)]
 pub struct Plot {
-    pub title: String,
+    pub(crate) title: String,
     /// A second line under the title (e.g. the resolution a, N, τ).
-    pub caption: Option<String>,
-    pub x_label: String,
-    pub y_label: String,
-    pub x_scale: Scale,
-    pub y_scale: Scale,
+    pub(crate) caption: Option<String>,
+    pub(crate) x_label: String,
+    pub(crate) y_label: String,
+    pub(crate) x_scale: Scale,
+    pub(crate) y_scale: Scale,
     /// The x range shown; `None`: the data's.
-    pub x_range: Option<(f64, f64)>,
+    pub(crate) x_range: Option<(f64, f64)>,
     /// Dashed vertical lines with a label (e.g. the stop of the shear).
-    pub vlines: Vec<(f64, String)>,
-    pub series: Vec<Series>,
+    pub(crate) vlines: Vec<(f64, String)>,
+    pub(crate) series: Vec<Series>,
 }
 
 /// `a = 5, N = 1280, τ = 1.5`: the resolution of a run as the figures' captions give it.
@@ -158,7 +158,7 @@ const LEGEND_WIDTH: u32 = 250;
 /// The ticks of a logarithmic axis over [a, b]: the decades when there are three or more,
 /// else 1-2-5 of each decade, else 1-9, else (an axis within a factor of a few) evenly spaced
 /// round values, so a narrow log axis still has labelled ticks.
-pub fn log_ticks(a: f64, b: f64) -> Vec<f64> {
+pub(crate) fn log_ticks(a: f64, b: f64) -> Vec<f64> {
     let (d0, d1) = (a.log10().floor() as i32, b.log10().ceil() as i32);
     for mults in [
         &[1.0][..],
@@ -195,7 +195,7 @@ fn log_axis(a: f64, b: f64) -> WithKeyPoints<LogCoord<f64>> {
 
 /// A tick label: up to four significant digits without trailing zeros, powers of ten for
 /// very large or small values.
-pub fn tick(v: f64) -> String {
+pub(crate) fn tick(v: f64) -> String {
     if v == 0.0 {
         return "0".into();
     }
@@ -293,15 +293,15 @@ impl Plot {
         self.series.push(s);
         self
     }
-    pub fn caption(mut self, c: impl Into<String>) -> Self {
+    pub(crate) fn caption(mut self, c: impl Into<String>) -> Self {
         self.caption = Some(c.into());
         self
     }
-    pub fn x_range(mut self, x0: f64, x1: f64) -> Self {
+    pub(crate) fn x_range(mut self, x0: f64, x1: f64) -> Self {
         self.x_range = Some((x0, x1));
         self
     }
-    pub fn vline(mut self, x: f64, label: impl Into<String>) -> Self {
+    pub(crate) fn vline(mut self, x: f64, label: impl Into<String>) -> Self {
         self.vlines.push((x, label.into()));
         self
     }

@@ -61,7 +61,7 @@ const POZRIKIDIS_1995: &[(f64, &str)] = &[
 ];
 
 /// Pozrikidis 1995's D(kt) at capillary number `ca`, if digitised.
-pub fn pozrikidis1995(ca: f64) -> Option<Vec<(f64, f64)>> {
+pub(crate) fn pozrikidis1995(ca: f64) -> Option<Vec<(f64, f64)>> {
     POZRIKIDIS_1995
         .iter()
         .find(|(c, _)| (c - ca).abs() < 1e-12)
@@ -83,7 +83,12 @@ pub fn parse(text: &str) -> Vec<(f64, f64)> {
 }
 
 /// The published curve for a scene's (Ca, V, η, Eb), if one exists.
-pub fn matching(ca: f64, v: f64, eta: f64, eb: f64) -> Option<(&'static str, Vec<(f64, f64)>)> {
+pub(crate) fn matching(
+    ca: f64,
+    v: f64,
+    eta: f64,
+    eb: f64,
+) -> Option<(&'static str, Vec<(f64, f64)>)> {
     if v != 1.0 || eta != 0.0 {
         return None;
     }

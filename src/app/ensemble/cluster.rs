@@ -154,22 +154,22 @@ pub struct Stage {
 /// `plan.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
-    pub version: u32,
+    pub(crate) version: u32,
     /// The sweep file it was planned from.
     pub sweep: String,
     /// Whether the sweep asks for the artificial-viscosity twins.
     pub twins: bool,
     /// The binary the tasks run.
     pub capsule: String,
-    pub options: SlurmOptions,
+    pub(crate) options: SlurmOptions,
     pub stages: Vec<Stage>,
 }
 
 const PLAN_VERSION: u32 = 1;
 /// The stage of the sweep's own members.
-pub const MEMBERS: &str = "members";
+pub(crate) const MEMBERS: &str = "members";
 /// The stage of the artificial-viscosity twins.
-pub const TWINS: &str = "twins";
+pub(crate) const TWINS: &str = "twins";
 
 fn out_err(e: impl std::fmt::Display) -> SweepError {
     SweepError::Output(e.to_string())
@@ -178,7 +178,7 @@ fn out_err(e: impl std::fmt::Display) -> SweepError {
 /// Rounds a time request up to a value schedulers and readers like: whole 5 minutes to an
 /// hour, half hours to ten hours, whole two hours beyond (so that members of nearly equal cost
 /// share one array).
-pub fn round_minutes(m: f64) -> u64 {
+pub(crate) fn round_minutes(m: f64) -> u64 {
     let m = m.max(1.0).ceil() as u64;
     let step = if m <= 60 {
         5
@@ -191,7 +191,7 @@ pub fn round_minutes(m: f64) -> u64 {
 }
 
 /// Slurm's `D-HH:MM:SS`.
-pub fn slurm_time(minutes: u64) -> String {
+pub(crate) fn slurm_time(minutes: u64) -> String {
     format!(
         "{}-{:02}:{:02}:00",
         minutes / 1440,
@@ -285,7 +285,7 @@ fn sh(s: &str) -> String {
 
 /// The job-array script of one group: its requests, then the member of each task id, then
 /// run or resume.
-pub fn sbatch_script(
+pub(crate) fn sbatch_script(
     sf: &SweepFolder,
     stage: &str,
     group: usize,
@@ -618,7 +618,7 @@ pub enum State {
 
 impl State {
     /// Finished or failed: the member will not change by itself.
-    pub fn is_done(&self) -> bool {
+    pub(crate) fn is_done(&self) -> bool {
         matches!(self, State::Finished | State::Failed(_))
     }
     fn describe(&self) -> String {

@@ -68,9 +68,9 @@ pub struct Sweep {
     pub base: toml::Table,
     /// The varied keys (`section.key`) and their values, in file order.
     pub vary: Vec<(String, Vec<toml::Value>)>,
-    pub jobs: Option<usize>,
-    pub threads_per_run: Option<usize>,
-    pub twins: bool,
+    pub(crate) jobs: Option<usize>,
+    pub(crate) threads_per_run: Option<usize>,
+    pub(crate) twins: bool,
 }
 
 /// One run of a sweep.
@@ -85,7 +85,7 @@ pub struct Member {
 
 /// How one run ended.
 #[derive(Clone, Debug, PartialEq)]
-pub enum Status {
+pub(crate) enum Status {
     /// Run (or resumed) to the end in this invocation.
     Finished,
     /// Found finished; not run again.
@@ -334,7 +334,7 @@ pub(crate) fn plan(
 /// that does not fit alone is refused naming it and the fields; all members' outputs must fit
 /// the disk together; `jobs` is lowered until that many of the largest members fit in memory
 /// at once. Returns the jobs and, when memory lowered them, a sentence saying so.
-pub fn fit_jobs(
+pub(crate) fn fit_jobs(
     members: &[Member],
     jobs: usize,
     out: &Path,
@@ -343,7 +343,7 @@ pub fn fit_jobs(
 }
 
 /// [`fit_jobs`] against given resources.
-pub fn fit_jobs_in(
+pub(crate) fn fit_jobs_in(
     members: &[Member],
     jobs: usize,
     avail: &crate::app::resources::Available,
@@ -590,7 +590,7 @@ pub(crate) fn twin_members(tw: &[report::Twin]) -> Result<Vec<Member>, SweepErro
 }
 
 /// The folder of a sweep's twins.
-pub fn twins_dir(out: &Path) -> PathBuf {
+pub(crate) fn twins_dir(out: &Path) -> PathBuf {
     out.join("twins")
 }
 

@@ -117,7 +117,7 @@ pub enum Which {
 }
 
 impl Which {
-    pub const BOTH: [Which; 2] = [Which::Response, Which::Recovery];
+    pub(crate) const BOTH: [Which; 2] = [Which::Response, Which::Recovery];
     fn sub(self) -> &'static str {
         match self {
             Which::Response => "s",
@@ -133,8 +133,8 @@ pub struct Ensemble {
     pub name: String,
     /// `Ca = 0.05, Eb = 0` (plot titles).
     pub short: String,
-    pub ca: Real,
-    pub eb: Real,
+    pub(crate) ca: Real,
+    pub(crate) eb: Real,
     /// Indices into the rows.
     pub rows: Vec<usize>,
     /// Eq. 4.5 fit, or why there is none.
@@ -151,14 +151,14 @@ pub struct Ensemble {
 }
 
 impl Ensemble {
-    pub fn fit(&self, which: Which) -> &Result<Bilinear, String> {
+    pub(crate) fn fit(&self, which: Which) -> &Result<Bilinear, String> {
         match which {
             Which::Response => &self.fit_s,
             Which::Recovery => &self.fit_r,
         }
     }
     /// The smallest V of the ensemble: the base of the artificial-viscosity comparison.
-    pub fn base_v(&self, rows: &[Row]) -> Real {
+    pub(crate) fn base_v(&self, rows: &[Row]) -> Real {
         self.rows
             .iter()
             .map(|&i| rows[i].v())
@@ -294,12 +294,12 @@ pub(crate) fn eta_star(f: &Bilinear, v_star: Real, v: Real) -> Real {
 pub struct Twin {
     /// The label of the real-η run.
     pub of: String,
-    pub which: Which,
-    pub v: Real,
-    pub eta: Real,
-    pub v_star: Real,
+    pub(crate) which: Which,
+    pub(crate) v: Real,
+    pub(crate) eta: Real,
+    pub(crate) v_star: Real,
     /// Whether V* came from the fit in η_a = Vη (`eta_a`) or in the paper's η (`eta`).
-    pub definition: &'static str,
+    pub(crate) definition: &'static str,
     /// The scene of the twin.
     #[serde(skip)]
     pub scene: Scene,
@@ -364,8 +364,8 @@ fn pm(x: Real, ci: Real) -> String {
 /// A published Table 1 row: (a, b, c) and their half-widths.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Published {
-    pub coef: [Real; 3],
-    pub ci95: [Real; 3],
+    pub(crate) coef: [Real; 3],
+    pub(crate) ci95: [Real; 3],
 }
 
 /// The paper's Table 1 row for (time, Ca, Eb), if it has one.
@@ -505,7 +505,7 @@ pub fn write(
     twins_section(&mut md, rows, twins, notes);
     fig5(&mut md, out, rows)?;
     fig8_fig9(&mut md, out, rows)?;
-    std::fs::write(out.join("ensemble.md"), &md).map_err(|e| e.to_string())?;
+    std::fs::write(crate::io::SweepFolder::new(out).report(), &md).map_err(|e| e.to_string())?;
     write_json(out, rows, ens, twins, notes, missing)?;
     Ok(md)
 }

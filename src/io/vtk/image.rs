@@ -1,28 +1,16 @@
 //! XML ImageData (`.vti`): the lattice as a uniform grid with per-point data.
 
-use super::{check_arrays, vtkfile_open, write_point_data, DataArray, Encoding, VtkError};
+use super::{check_arrays, vtkfile_open, write_point_data, DataArray, VtkError};
 use crate::io::Shortest;
 use std::path::Path;
 
 /// Writes a uniform grid of `dims` points (x fastest: value index `i + nx*(j + ny*k)`), binary.
-pub fn write_vti(
+pub(crate) fn write_vti(
     path: &Path,
     dims: [usize; 3],
     origin: [f64; 3],
     spacing: [f64; 3],
     point_data: &[DataArray],
-) -> Result<(), VtkError> {
-    write_vti_with(path, dims, origin, spacing, point_data, Encoding::Binary)
-}
-
-/// [`write_vti`] with a chosen encoding.
-pub fn write_vti_with(
-    path: &Path,
-    dims: [usize; 3],
-    origin: [f64; 3],
-    spacing: [f64; 3],
-    point_data: &[DataArray],
-    encoding: Encoding,
 ) -> Result<(), VtkError> {
     if dims.contains(&0) {
         return Err(VtkError::BadGrid {
@@ -53,7 +41,7 @@ pub fn write_vti_with(
             triple(spacing)
         )?;
         writeln!(w, "    <Piece Extent=\"{extent}\">")?;
-        write_point_data(w, point_data, encoding)?;
+        write_point_data(w, point_data)?;
         writeln!(w, "      <CellData>\n      </CellData>")?;
         writeln!(w, "    </Piece>\n  </ImageData>\n</VTKFile>")
     })

@@ -1,11 +1,11 @@
 //! XML VTK writers: PolyData (`.vtp`) for the membrane, ImageData (`.vti`) for the lattice,
 //! and a `.pvd` collection ParaView opens as a time series.
 //!
-//! Binary arrays are written inline as VTK does without a compressor: one base64 stream of a
-//! `UInt64` byte count (`header_type="UInt64"`) followed by the little-endian values. ASCII
-//! ([`Encoding::Ascii`]) is for small files read by eye. Legacy `.vtk` is not written: inside a
-//! `.pvd` it loads with zero points in ParaView 5.11 (shared/FACTS.md). Every file is written
-//! through [`super::atomic_write_with`], streaming, so a lattice array is never copied whole.
+//! Arrays are written inline in binary as VTK does without a compressor: one base64 stream of
+//! a `UInt64` byte count (`header_type="UInt64"`) followed by the little-endian values. Legacy
+//! `.vtk` is not written: inside a `.pvd` it loads with zero points in ParaView 5.11
+//! (shared/FACTS.md). Every file is written through [`super::atomic_write_with`], streaming, so
+//! a lattice array is never copied whole.
 //!
 //! One file per format: [`polydata`] (`.vtp`), [`image`] (`.vti`), [`pvd`] (the collection
 //! and the little XML reading it needs); the base64 stream encoder in `base64`.
@@ -15,29 +15,17 @@ use std::borrow::Cow;
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-use super::Shortest;
-
 mod base64;
-pub mod image;
-pub mod polydata;
-pub mod pvd;
+pub(crate) mod image;
+pub(crate) mod polydata;
+pub(crate) mod pvd;
 
-pub use image::{write_vti, write_vti_with};
-pub use polydata::{write_vtp, write_vtp_with};
-pub use pvd::{Pvd, PvdEntry};
-
-/// How arrays are stored in the XML.
-#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
-pub enum Encoding {
-    /// Inline base64 with a `UInt64` byte-count header (compact, exact).
-    #[default]
-    Binary,
-    /// Whitespace-separated text, shortest round-trip floats.
-    Ascii,
-}
+pub(crate) use image::write_vti;
+pub(crate) use polydata::write_vtp;
+pub(crate) use pvd::Pvd;
 
 /// Anything with three coordinates.
-pub trait AsXyz {
+pub(crate) trait AsXyz {
     fn xyz(&self) -> [f64; 3];
 }
 impl AsXyz for [f64; 3] {
@@ -59,7 +47,7 @@ impl AsXyz for Point3<f64> {
 /// One point-data array: `values.len() == n_points * components`, components interleaved
 /// (`x0 y0 z0 x1 ...` for vectors). Borrows when it can.
 #[derive(Debug, Clone)]
-pub struct DataArray<'a> {
+pub(crate) struct DataArray<'a> {
     pub name: String,
     pub components: usize,
     pub values: Cow<'a, [f64]>,
@@ -78,22 +66,27 @@ impl<'a> DataArray<'a> {
         }
     }
     /// One value per point.
-    pub fn scalars(name: impl Into<String>, values: &'a [f64]) -> Self {
+    #[cfg(test)]
+    pub(crate) fn scalars(name: impl Into<String>, values: &'a [f64]) -> Self {
         Self::new(name, 1, values)
     }
     /// Three values per point, borrowed.
-    pub fn vectors(name: impl Into<String>, values: &'a [[f64; 3]]) -> Self {
+    #[cfg(test)]
+    pub(crate) fn vectors(name: impl Into<String>, values: &'a [[f64; 3]]) -> Self {
         Self::new(name, 3, values.as_flattened())
     }
     /// Three values per point from `Vector3`s or the like (copied once).
-    pub fn vectors_from<P: AsXyz>(name: impl Into<String>, values: &[P]) -> DataArray<'static> {
+    pub(crate) fn vectors_from<P: AsXyz>(
+        name: impl Into<String>,
+        values: &[P],
+    ) -> DataArray<'static> {
         let flat: Vec<f64> = values.iter().flat_map(|v| v.xyz()).collect();
         DataArray::new(name, 3, flat)
     }
 }
 
 #[derive(Debug, thiserror::Error)]
-pub enum VtkError {
+pub(crate) enum VtkError {
     #[error("VTK file {}: {source}", path.display())]
     Io {
         path: PathBuf,
@@ -143,15 +136,11 @@ pub(super) fn check_arrays(
     Ok(())
 }
 
-pub(super) fn write_point_data(
-    w: &mut dyn Write,
-    arrays: &[DataArray],
-    enc: Encoding,
-) -> std::io::Result<()> {
+pub(super) fn write_point_data(w: &mut dyn Write, arrays: &[DataArray]) -> std::io::Result<()> {
     writeln!(w, "      <PointData>")?;
     for a in arrays {
         let values = a.values.iter().copied();
-        write_array(w, Some(&a.name), a.components, a.values.len(), values, enc)?;
+        write_array(w, Some(&a.name), a.components, a.values.len(), values)?;
     }
     writeln!(w, "      </PointData>")
 }
@@ -160,24 +149,17 @@ pub(super) fn write_point_data(
 trait Word: Copy {
     const VTK_TYPE: &'static str;
     fn le_bytes(self) -> [u8; 8];
-    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()>;
 }
 impl Word for f64 {
     const VTK_TYPE: &'static str = "Float64";
     fn le_bytes(self) -> [u8; 8] {
         self.to_le_bytes()
     }
-    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()> {
-        write!(w, "{}", Shortest(self))
-    }
 }
 impl Word for i64 {
     const VTK_TYPE: &'static str = "Int64";
     fn le_bytes(self) -> [u8; 8] {
         self.to_le_bytes()
-    }
-    fn ascii(self, w: &mut dyn Write) -> std::io::Result<()> {
-        write!(w, "{self}")
     }
 }
 
@@ -187,7 +169,6 @@ fn write_array<T: Word>(
     components: usize,
     len: usize,
     values: impl Iterator<Item = T>,
-    enc: Encoding,
 ) -> std::io::Result<()> {
     write!(w, "        <DataArray type=\"{}\"", T::VTK_TYPE)?;
     if let Some(name) = name {
@@ -196,26 +177,13 @@ fn write_array<T: Word>(
     if components != 1 {
         write!(w, " NumberOfComponents=\"{components}\"")?;
     }
-    match enc {
-        Encoding::Binary => {
-            write!(w, " format=\"binary\">\n          ")?;
-            let mut b64 = base64::Writer::new(w);
-            b64.push(&((len * 8) as u64).to_le_bytes())?;
-            for v in values {
-                b64.push(&v.le_bytes())?;
-            }
-            b64.finish()?;
-        }
-        Encoding::Ascii => {
-            write!(w, " format=\"ascii\">\n          ")?;
-            for (i, v) in values.enumerate() {
-                if i > 0 {
-                    w.write_all(if i % 6 == 0 { b"\n          " } else { b" " })?;
-                }
-                v.ascii(w)?;
-            }
-        }
+    write!(w, " format=\"binary\">\n          ")?;
+    let mut b64 = base64::Writer::new(w);
+    b64.push(&((len * 8) as u64).to_le_bytes())?;
+    for v in values {
+        b64.push(&v.le_bytes())?;
     }
+    b64.finish()?;
     writeln!(w, "\n        </DataArray>")
 }
 
@@ -370,37 +338,6 @@ mod tests {
         let conn: Vec<i64> = tris.iter().flatten().map(|&v| v as i64).collect();
         assert_eq!(i64s(&a[4]), conn);
         assert_eq!(i64s(&a[5]), vec![3, 6, 9, 12]);
-    }
-
-    #[test]
-    fn vtp_ascii_round_trip() {
-        let dir = scratch("vtp-ascii");
-        let p = dir.join("c.vtp");
-        let (pts, tris) = tetra();
-        let e = [0.1, 0.2, 0.3, 1e-300];
-        write_vtp_with(
-            &p,
-            &pts,
-            &tris,
-            &[DataArray::scalars("e", &e)],
-            Encoding::Ascii,
-        )
-        .unwrap();
-        let xml = std::fs::read_to_string(&p).unwrap();
-        let a = arrays(&xml);
-        assert_eq!(attribute(&a[0].attrs, "format").as_deref(), Some("ascii"));
-        let parsed: Vec<f64> = a[0]
-            .body
-            .split_whitespace()
-            .map(|t| t.parse().unwrap())
-            .collect();
-        assert_eq!(parsed, e);
-        let conn: Vec<i64> = a[2]
-            .body
-            .split_whitespace()
-            .map(|t| t.parse().unwrap())
-            .collect();
-        assert_eq!(conn.len(), 12);
     }
 
     #[test]

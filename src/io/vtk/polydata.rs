@@ -1,27 +1,16 @@
 //! XML PolyData (`.vtp`): the membrane as a triangulated surface with per-point data.
 
 use super::{
-    check_arrays, vtkfile_open, write_array, write_point_data, AsXyz, DataArray, Encoding, VtkError,
+    check_arrays, vtkfile_open, write_array, write_point_data, AsXyz, DataArray, VtkError,
 };
 use std::path::Path;
 
 /// Writes a triangulated surface with per-point data, binary encoding.
-pub fn write_vtp<P: AsXyz>(
+pub(crate) fn write_vtp<P: AsXyz>(
     path: &Path,
     points: &[P],
     triangles: &[[u32; 3]],
     point_data: &[DataArray],
-) -> Result<(), VtkError> {
-    write_vtp_with(path, points, triangles, point_data, Encoding::Binary)
-}
-
-/// [`write_vtp`] with a chosen encoding.
-pub fn write_vtp_with<P: AsXyz>(
-    path: &Path,
-    points: &[P],
-    triangles: &[[u32; 3]],
-    point_data: &[DataArray],
-    encoding: Encoding,
 ) -> Result<(), VtkError> {
     let n = points.len();
     check_arrays(path, n, point_data)?;
@@ -43,16 +32,16 @@ pub fn write_vtp_with<P: AsXyz>(
             "    <Piece NumberOfPoints=\"{n}\" NumberOfVerts=\"0\" NumberOfLines=\"0\" NumberOfStrips=\"0\" NumberOfPolys=\"{}\">",
             triangles.len()
         )?;
-        write_point_data(w, point_data, encoding)?;
+        write_point_data(w, point_data)?;
         writeln!(w, "      <Points>")?;
         let xyz = points.iter().flat_map(|p| p.xyz());
-        write_array(w, None, 3, 3 * n, xyz, encoding)?;
+        write_array(w, None, 3, 3 * n, xyz)?;
         writeln!(w, "      </Points>")?;
         writeln!(w, "      <Polys>")?;
         let conn = triangles.iter().flatten().map(|&v| i64::from(v));
-        write_array(w, Some("connectivity"), 1, 3 * triangles.len(), conn, encoding)?;
+        write_array(w, Some("connectivity"), 1, 3 * triangles.len(), conn)?;
         let offsets = (1..=triangles.len() as i64).map(|k| 3 * k);
-        write_array(w, Some("offsets"), 1, triangles.len(), offsets, encoding)?;
+        write_array(w, Some("offsets"), 1, triangles.len(), offsets)?;
         writeln!(w, "      </Polys>")?;
         writeln!(w, "    </Piece>\n  </PolyData>\n</VTKFile>")
     })

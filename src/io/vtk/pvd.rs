@@ -3,11 +3,11 @@
 
 use super::{xml_escape, VtkError};
 use crate::io::Shortest;
-use std::path::{Path, PathBuf};
+use std::path::PathBuf;
 
 /// One entry of a `.pvd` collection.
 #[derive(Debug, Clone, PartialEq)]
-pub struct PvdEntry {
+pub(crate) struct PvdEntry {
     pub time: f64,
     /// Path of the dataset relative to the `.pvd`'s folder.
     pub file: String,
@@ -16,7 +16,7 @@ pub struct PvdEntry {
 /// A `.pvd` time-series collection, rewritten atomically on every change so an interrupted
 /// run always leaves a valid file listing every dataset written so far.
 #[derive(Debug, Clone)]
-pub struct Pvd {
+pub(crate) struct Pvd {
     path: PathBuf,
     entries: Vec<PvdEntry>,
 }
@@ -61,10 +61,7 @@ impl Pvd {
         Ok(Pvd { path, entries })
     }
 
-    pub fn path(&self) -> &Path {
-        &self.path
-    }
-
+    #[cfg(test)]
     pub fn entries(&self) -> &[PvdEntry] {
         &self.entries
     }
@@ -84,7 +81,7 @@ impl Pvd {
     }
 
     /// Drops every entry later than `time` (a restored checkpoint's time) and rewrites.
-    pub fn truncate_after(&mut self, time: f64) -> Result<(), VtkError> {
+    pub(crate) fn truncate_after(&mut self, time: f64) -> Result<(), VtkError> {
         self.entries.retain(|e| e.time <= time);
         self.write()
     }
