@@ -134,16 +134,22 @@ impl Window {
 /// What can stop a coupled step.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum CouplingError {
+    /// The membrane forces could not be computed (an inverted element, a failed fit).
     #[error("membrane: {0}")]
     Membrane(#[from] MembraneError),
+    /// A node position is NaN or infinite, so the kernel's box cannot be placed.
     #[error("a membrane node position is not finite")]
     NonFinite,
+    /// The capsule with the kernel's support around it is wider than the lattice.
     #[error(
         "the capsule spans {extent} nodes along axis {axis}, more than the lattice's {lattice}"
     )]
     TooLarge {
+        /// The axis (0 = x, 1 = y, 2 = z).
         axis: usize,
+        /// Nodes the capsule's box spans along it.
         extent: usize,
+        /// Nodes of the lattice along it.
         lattice: usize,
     },
 }
@@ -151,6 +157,7 @@ pub enum CouplingError {
 /// The capsule: its membrane model and the state of its nodes.
 #[derive(Clone, Debug)]
 pub struct Capsule {
+    /// The membrane model: reference mesh, constitutive law, bending, viscoelastic history.
     pub membrane: Membrane,
     /// Node positions in lattice coordinates (node (i, j, k) of the lattice sits at (i, j, k)).
     pub positions: Vec<Vector3<Real>>,

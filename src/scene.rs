@@ -267,11 +267,16 @@ impl Default for OutputSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scene {
+    /// `[capsule]`: radius and mesh.
     pub capsule: CapsuleSection,
+    /// `[physics]`: the dimensionless groups Ca, Re, V, η, G, Eb, c₀.
     pub physics: PhysicsSection,
+    /// `[protocol]`: shear and recovery durations and how the shear starts and stops.
     pub protocol: ProtocolSection,
+    /// `[numerics]`: τ, forcing, kernel, curvature fit, storage, threads.
     pub numerics: NumericsSection,
     pub(crate) domain: DomainSection,
+    /// `[output]`: sampling, checkpoints, VTK, stability bounds.
     pub output: OutputSection,
 }
 
@@ -315,12 +320,17 @@ pub struct Params {
 /// A scene that cannot run, naming the field and the bound.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SceneError {
+    /// The TOML does not parse or names an unknown key (the file and the parser's message).
     #[error("scene file: {0}")]
     Parse(String),
+    /// A field outside its valid range.
     #[error("{field} = {value}: {bound}")]
     Field {
+        /// The field as `section.key`.
         field: String,
+        /// Its value.
         value: String,
+        /// The bound it broke.
         bound: String,
     },
 }

@@ -24,8 +24,11 @@ pub(crate) const MAX_NODE_MACH: Real = 0.1;
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 #[serde(rename_all = "lowercase")]
 pub enum Phase {
+    /// The walls move: the capsule deforms under shear rate k.
     Shear,
+    /// The walls are at rest: the capsule relaxes back.
     Recovery,
+    /// Both phases are over.
     Done,
 }
 
@@ -43,12 +46,17 @@ impl Phase {
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Sample {
     pub(crate) step: u64,
+    /// Dimensionless time k·t of the sample.
     pub kt: Real,
     pub(crate) phase: Phase,
+    /// Taylor deformation D_xy = (L − W)/(L + W) of the capsule's section in the shear (xy)
+    /// plane ([`VolumeMoments::taylor_xy`]).
     pub d_xy: Real,
     /// Inclination of the major axis to x, radians.
     pub theta: Real,
+    /// Enclosed volume (nodes³).
     pub volume: Real,
+    /// Membrane area (nodes²).
     pub area: Real,
     pub(crate) centroid: [Real; 3],
     /// Largest node speed (lattice units).
@@ -58,20 +66,36 @@ pub struct Sample {
 /// What stops a run: bad input, or the stability observer naming step, quantity and place.
 #[derive(Debug, thiserror::Error)]
 pub enum SimError {
+    /// The scene is invalid.
     #[error(transparent)]
     Scene(#[from] SceneError),
+    /// The lattice could not be built (a parameter, an allocation).
     #[error("lattice: {0}")]
     Lattice(#[from] LbmError),
+    /// The membrane could not be built.
     #[error("membrane: {0}")]
     Membrane(#[from] MembraneError),
+    /// A coupled step failed.
     #[error("step {step}: {source}")]
-    Coupling { step: u64, source: CouplingError },
+    Coupling {
+        /// The step.
+        step: u64,
+        /// What failed.
+        source: CouplingError,
+    },
+    /// The stability observer stopped the run.
     #[error("step {step}: unstable: {quantity} = {value} at {place} (bound {bound})")]
     Unstable {
+        /// The step.
         step: u64,
+        /// What went out of bounds: a node position, D_xy, the node Mach number, the volume
+        /// drift.
         quantity: String,
+        /// Its value.
         value: String,
+        /// Where: a node, or the capsule as a whole.
         place: String,
+        /// The bound.
         bound: String,
     },
     /// A snapshot that does not fit this simulation.

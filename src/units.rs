@@ -37,10 +37,11 @@ pub struct LatticeUnits {
     pub(crate) nx: usize,
     pub(crate) ny: usize,
     pub(crate) nz: usize,
-    /// Outer and inner relaxation times and kinematic viscosities.
+    /// Relaxation time τ of the outer fluid (`numerics.tau`).
     pub tau_outer: Real,
     pub(crate) tau_inner: Real,
     pub(crate) nu_outer: Real,
+    /// Kinematic viscosity of the inner fluid, V times the outer one (lattice units).
     pub nu_inner: Real,
     /// Shear rate k (1/step) and the wall speed kH/2 with H = ny.
     pub k: Real,
@@ -50,10 +51,13 @@ pub struct LatticeUnits {
     /// The paper's elastic modulus E_s (= 3 G_s) and the bending modulus E_B.
     pub e_s: Real,
     pub(crate) e_b: Real,
-    /// Membrane viscosity μ_s, Maxwell modulus E_m = G E_s, SLS relaxation time τ₁ = μ_s/E_m
-    /// (steps); `None` where there is no membrane viscosity or in the Kelvin–Voigt limit.
+    /// Membrane viscosity μ_s (lattice units; 0 for an elastic membrane).
     pub mu_s: Real,
+    /// Maxwell modulus E_m = G E_s; `None` where there is no membrane viscosity or in the
+    /// Kelvin–Voigt limit.
     pub(crate) e_m: Option<Real>,
+    /// SLS relaxation time τ₁ = μ_s/E_m (steps); `None` where there is no membrane viscosity
+    /// or in the Kelvin–Voigt limit.
     pub tau1: Option<Real>,
     /// Spontaneous curvature (1/node).
     pub c0: Real,

@@ -47,12 +47,19 @@ pub(crate) const PLATEAU: Real = 0.01;
 /// Why a fit could not be made, in words a report can print.
 #[derive(Debug, Clone, PartialEq, thiserror::Error)]
 pub enum FitError {
+    /// Fewer samples (or runs) than the fit needs: how many there are, how many it needs.
     #[error("{0} samples: a fit needs at least {1}")]
     TooFew(usize, usize),
+    /// A response phase whose D neither settles nor peaks, so eq. 4.1 has no D_max.
     #[error("D never reaches a plateau (it varies by {variation:.3} relative over the last 10 % of the phase) or a maximum")]
-    NoPlateau { variation: Real },
+    NoPlateau {
+        /// D's relative variation over the last 10 % of the phase.
+        variation: Real,
+    },
+    /// A time or a deformation that is NaN or infinite.
     #[error("the data are not finite")]
     NotFinite,
+    /// Eqs. 4.5–4.6 cannot be solved: the runs do not vary η and V independently.
     #[error("the design is singular: the varied parameters do not separate a, b and c")]
     Singular,
 }
@@ -64,6 +71,7 @@ pub struct ExpFit {
     pub tau: Real,
     /// D_max (response) or D_stop (recovery).
     pub amplitude: Real,
+    /// Coefficient of determination of the fitted curve against D over the window.
     pub r2: Real,
     /// The fit window [t0, t1].
     pub window: (Real, Real),
@@ -293,12 +301,17 @@ pub fn recovery(t: &[Real], d: &[Real]) -> Result<ExpFit, FitError> {
 /// kτ = a η + b V + c with 95 % confidence half-widths.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Bilinear {
+    /// Coefficient a of η.
     pub a: Real,
+    /// Coefficient b of V.
     pub b: Real,
+    /// The constant c.
     pub c: Real,
     /// 95 % half-widths of a, b, c (Student t, n − 3 degrees of freedom).
     pub ci95: [Real; 3],
+    /// Coefficient of determination of the plane against the runs' kτ.
     pub r2: Real,
+    /// Number of runs fitted.
     pub n: usize,
 }
 

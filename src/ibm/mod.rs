@@ -23,14 +23,18 @@ const MAX_SUPPORT: usize = 8;
 /// A lattice of nx × ny × nz nodes, x fastest.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, serde::Serialize, serde::Deserialize)]
 pub struct Grid {
+    /// Nodes along x.
     pub nx: usize,
+    /// Nodes along y.
     pub ny: usize,
+    /// Nodes along z.
     pub nz: usize,
     /// Periodicity of the x, y and z directions.
     pub periodic: [bool; 3],
 }
 
 impl Grid {
+    /// A grid of `nx` × `ny` × `nz` nodes with the given periodicity of x, y, z.
     pub fn new(nx: usize, ny: usize, nz: usize, periodic: [bool; 3]) -> Grid {
         Grid {
             nx,
@@ -40,10 +44,12 @@ impl Grid {
         }
     }
 
+    /// Number of nodes, nx·ny·nz.
     pub fn len(&self) -> usize {
         self.nx * self.ny * self.nz
     }
 
+    /// Whether the grid has no node.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }

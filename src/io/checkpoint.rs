@@ -44,42 +44,75 @@ pub struct Header {
     pub(crate) magic: [u8; 12],
     pub(crate) version: u32,
     pub(crate) scene_key: String,
+    /// The lattice step the checkpoint was taken at.
     pub step: u64,
     pub(crate) payload_len: u64,
 }
 
+/// Why a checkpoint cannot be written or read back, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
+    /// Reading or writing the file failed.
     #[error("checkpoint {}: {source}", path.display())]
     Io {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The file does not start with the checkpoint magic.
     #[error("{} is not a capsule-lbm checkpoint (its first bytes are not the checkpoint magic)", path.display())]
-    NotACheckpoint { path: PathBuf },
+    NotACheckpoint {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file was written in another format version.
     #[error("checkpoint {} has format version {found}; this build reads version {expected}", path.display())]
     Version {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The version in the file.
         found: u32,
+        /// The version this build reads.
         expected: u32,
     },
+    /// The file is shorter than its header says.
     #[error("checkpoint {} is truncated: {found_bytes} bytes on disk, {expected_bytes} expected (an interrupted copy?)", path.display())]
     Truncated {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The length the header implies.
         expected_bytes: u64,
+        /// The length on disk.
         found_bytes: u64,
     },
+    /// The checksum or a length field does not match.
     #[error("checkpoint {} is corrupt: {detail}", path.display())]
-    Corrupt { path: PathBuf, detail: &'static str },
+    Corrupt {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What does not match.
+        detail: &'static str,
+    },
+    /// The checkpoint's scene key is not the resuming scene's.
     #[error("checkpoint {} was written by a different scene (its key is {:?}, this scene's is {:?})", path.display(), short(.found), short(.expected))]
     ForeignScene {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The key in the file.
         found: String,
+        /// The resuming scene's key.
         expected: String,
     },
+    /// The checksum matches but the payload is not this build's simulation state.
     #[error("checkpoint {} is intact but does not decode as this build's state: {msg}", path.display())]
-    Decode { path: PathBuf, msg: String },
+    Decode {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The decoder's message.
+        msg: String,
+    },
 }
 
 /// A key as shown in messages: canonical scene strings can be long.

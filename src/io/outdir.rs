@@ -2,29 +2,53 @@
 
 use std::path::{Path, PathBuf};
 
+/// Why a run's output folder cannot be used, naming the folder.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputDirError {
+    /// The folder does not exist and cannot be created.
     #[error("output folder {} cannot be created: {source}", path.display())]
     Create {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The path exists and is a file.
     #[error("output path {} exists and is not a folder", path.display())]
-    NotADirectory { path: PathBuf },
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// A probe file cannot be written in the folder.
     #[error("output folder {} is not writable: {source}", path.display())]
     NotWritable {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The folder holds a finished run, which is never overwritten.
     #[error("output folder {} holds a finished run ({marker} exists); nothing was overwritten. Choose another folder or remove it", path.display())]
-    Finished { path: PathBuf, marker: String },
+    Finished {
+        /// The folder.
+        path: PathBuf,
+        /// The file that marks the run finished.
+        marker: String,
+    },
+    /// Another process holds the folder's lock.
     #[error("output folder {} is in use by another capsule process (it holds {}); nothing was changed. Wait for it to end or stop it first", path.display(), LOCK_FILE)]
-    Busy { path: PathBuf },
+    Busy {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// The lock file cannot be opened or locked.
     #[error("output folder {} cannot be locked ({}): {source}", path.display(), LOCK_FILE)]
     Lock {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },

@@ -88,6 +88,7 @@ impl Lattice {
     pub(crate) fn params(&self) -> &LatticeParams {
         &self.params
     }
+    /// Lattice size in nodes.
     pub fn dims(&self) -> Dims {
         self.params.dims
     }
@@ -157,6 +158,7 @@ impl Lattice {
         }
         Ok(self.force.as_mut().expect("set above"))
     }
+    /// The body force p per cell (eq. 2.8; x, y, z components, lattice units), if one is set.
     pub fn force(&self) -> Option<&[Vec<Real>; 3]> {
         self.force.as_ref()
     }
@@ -197,6 +199,8 @@ impl Lattice {
             *a = active(r % ny, r / ny);
         }
     }
+    /// The per-cell viscous relaxation rate s_ν = 1/τ (eq. 2.10's viscosity as a rate), if a
+    /// field is set; otherwise every cell relaxes with the uniform rate of `tau`.
     pub fn s_nu_field(&self) -> Option<&[Real]> {
         self.s_nu_field.as_deref()
     }

@@ -21,16 +21,25 @@ pub(crate) const MIN_TAU_EXCESS: Real = 1e-5;
 /// Invalid lattice input, naming the parameter and the bound it broke.
 #[derive(Debug, Error, Clone, PartialEq)]
 pub enum LbmError {
+    /// A parameter outside its valid range.
     #[error("lattice parameter `{name}` = {value} is invalid: {bound}")]
     Parameter {
+        /// The parameter (`nx`, `tau`, `s_e`, a wall speed, ...).
         name: &'static str,
+        /// Its value as given.
         value: String,
+        /// The bound it broke and why the bound exists.
         bound: String,
     },
     /// The allocator refused an array (another process may hold the memory the estimate
     /// counted on): which array and how large, never an abort.
     #[error("could not allocate the {what} ({size}): out of memory")]
-    Allocation { what: &'static str, size: String },
+    Allocation {
+        /// The array (populations, force field, viscosity field).
+        what: &'static str,
+        /// Its size in bytes, human-readable.
+        size: String,
+    },
 }
 
 pub(crate) fn param_err(
@@ -79,6 +88,7 @@ pub enum Precision {
 }
 
 impl Precision {
+    /// The name in scenes, summaries and benchmark labels: `f64` or `f32`.
     pub fn name(self) -> &'static str {
         match self {
             Precision::F64 => "f64",
@@ -102,6 +112,7 @@ pub enum StreamPattern {
 }
 
 impl StreamPattern {
+    /// The name in scenes, summaries and benchmark labels: `in_place` or `two_array`.
     pub fn name(self) -> &'static str {
         match self {
             StreamPattern::InPlace => "in_place",
@@ -113,15 +124,20 @@ impl StreamPattern {
 /// Lattice size in nodes.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]
 pub struct Dims {
+    /// Nodes along x, the flow direction (periodic).
     pub nx: usize,
+    /// Nodes along y, the velocity-gradient direction (walls or periodic): H = `ny`.
     pub ny: usize,
+    /// Nodes along z, the vorticity direction (periodic).
     pub nz: usize,
 }
 
 impl Dims {
+    /// A lattice of `nx` × `ny` × `nz` nodes.
     pub fn new(nx: usize, ny: usize, nz: usize) -> Self {
         Dims { nx, ny, nz }
     }
+    /// Number of nodes, nx·ny·nz.
     pub fn cells(&self) -> usize {
         self.nx * self.ny * self.nz
     }
@@ -138,7 +154,12 @@ pub enum Boundary {
     /// Periodic in all three directions.
     Periodic,
     /// Halfway bounce-back walls below row 0 and above row ny − 1, moving with these velocities.
-    Walls { bottom: [Real; 3], top: [Real; 3] },
+    Walls {
+        /// Velocity of the wall below row 0 (lattice units).
+        bottom: [Real; 3],
+        /// Velocity of the wall above row ny − 1 (lattice units).
+        top: [Real; 3],
+    },
 }
 
 impl Boundary {
@@ -161,11 +182,15 @@ impl Boundary {
 /// Everything that defines a lattice, validated by [`LatticeParams::validate`].
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub struct LatticeParams {
+    /// Lattice size in nodes.
     pub dims: Dims,
     /// Relaxation time of the viscous moments where no viscosity field is set.
     pub tau: Real,
+    /// Relaxation rates of the non-viscous moments (default the paper's, [`Rates::PAPER`]).
     pub rates: Rates,
+    /// How the body force enters the collision (default Lallemand & Luo, the paper's eqs. 2.2–2.3).
     pub forcing: Forcing,
+    /// Walls in y or periodic.
     pub boundary: Boundary,
     /// Population storage (default f64).
     #[serde(default)]
@@ -176,6 +201,8 @@ pub struct LatticeParams {
 }
 
 impl LatticeParams {
+    /// A lattice of `dims` with relaxation time `tau` and `boundary`, the paper's rates and
+    /// forcing, f64 populations streamed in place.
     pub fn new(dims: Dims, tau: Real, boundary: Boundary) -> Self {
         LatticeParams {
             dims,

@@ -109,6 +109,7 @@ impl Membrane {
         })
     }
 
+    /// The reference (stress-free) mesh the elements were laid flat from.
     pub fn reference(&self) -> &Mesh {
         &self.mesh
     }

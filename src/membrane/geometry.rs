@@ -40,6 +40,8 @@ pub struct VolumeMoments {
 }
 
 impl VolumeMoments {
+    /// The moments of the solid enclosed by the closed, outward-oriented surface
+    /// (`positions`, `triangles`), summed over the tetrahedra its triangles span.
     pub fn of(positions: &[Vector3<Real>], triangles: &[[u32; 3]]) -> VolumeMoments {
         // Shift to a point near the body so the tetrahedron sums do not cancel large numbers.
         let o = positions.iter().sum::<Vector3<Real>>() / positions.len().max(1) as Real;

@@ -31,8 +31,11 @@ use super::MembraneError;
 /// the convention of the module docs (c₀ = 2/a makes a sphere of radius a stress-free).
 #[derive(Clone, Copy, Debug, PartialEq, serde::Serialize, serde::Deserialize)]
 pub struct Bending {
+    /// Bending modulus E_B (energy, lattice units), eq. 2.17.
     pub e_b: Real,
+    /// Spontaneous curvature c₀ (1/length, lattice units), in this module's sign convention.
     pub c0: Real,
+    /// How κ and κ_g are estimated at a node.
     pub fit: CurvatureFit,
 }
 
@@ -74,6 +77,8 @@ pub struct Helfrich {
 }
 
 impl Helfrich {
+    /// The bending kernel for `mesh`: refuses E_B that is not positive and finite, a c₀ that
+    /// is not finite, an open mesh and a vertex with fewer than three neighbours.
     pub fn new(mesh: &Mesh, params: Bending) -> Result<Helfrich, MembraneError> {
         if !(params.e_b > 0.0 && params.e_b.is_finite()) {
             return Err(MembraneError::BadParameter {
@@ -161,6 +166,7 @@ impl Helfrich {
     pub fn kappa(&self) -> &[Real] {
         &self.kappa
     }
+    /// Gaussian curvatures κ_g of the last geometry update.
     pub fn kappa_g(&self) -> &[Real] {
         &self.kappa_g
     }
@@ -168,6 +174,8 @@ impl Helfrich {
     pub(crate) fn normals(&self) -> &[Vector3<Real>] {
         &self.normal
     }
+    /// Mixed Voronoi areas of the nodes (eq. 2.21 for non-obtuse triangles) of the last
+    /// geometry update.
     pub fn areas(&self) -> &[Real] {
         &self.area
     }

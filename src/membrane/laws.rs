@@ -32,12 +32,27 @@ use super::MembraneError;
 #[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
 pub enum Law {
     /// Purely elastic: no history is kept or computed.
-    NeoHookean { e_s: Real },
+    NeoHookean {
+        /// Elastic modulus E_s (force/length).
+        e_s: Real,
+    },
     /// Neo-Hookean spring in parallel with a Maxwell element (modulus `e_m`, viscosity `mu_s`,
     /// relaxation time τ₁ = mu_s / e_m).
-    StandardLinearSolid { e_s: Real, e_m: Real, mu_s: Real },
+    StandardLinearSolid {
+        /// Modulus E_s of the parallel spring (force/length).
+        e_s: Real,
+        /// Modulus E_m of the Maxwell element's spring (force/length).
+        e_m: Real,
+        /// Surface viscosity μ_s of the Maxwell element's dashpot (force·time/length).
+        mu_s: Real,
+    },
     /// Neo-Hookean spring in parallel with a dashpot of surface viscosity `mu_s`.
-    KelvinVoigt { e_s: Real, mu_s: Real },
+    KelvinVoigt {
+        /// Modulus E_s of the spring (force/length).
+        e_s: Real,
+        /// Surface viscosity μ_s of the dashpot (force·time/length).
+        mu_s: Real,
+    },
 }
 
 impl Law {
@@ -123,6 +138,7 @@ pub struct Recurrence {
 }
 
 impl Recurrence {
+    /// The coefficients for time step `dt` and relaxation time `tau1` (lattice units both).
     pub fn new(dt: Real, tau1: Real) -> Recurrence {
         if dt == 0.0 {
             return Recurrence {

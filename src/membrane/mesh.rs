@@ -18,33 +18,61 @@ pub(crate) const MAX_LEVEL: u32 = 6;
 /// No triangle across this edge (an open sheet's boundary).
 pub(crate) const NO_NEIGHBOUR: u32 = u32::MAX;
 
+/// A mesh that cannot be built, naming the level, triangle, edge or vertex at fault.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MeshError {
+    /// An icosphere subdivision level above the largest accepted.
     #[error("icosphere level {level} is out of range 0..={max}")]
-    LevelOutOfRange { level: u32, max: u32 },
+    LevelOutOfRange {
+        /// The level asked for.
+        level: u32,
+        /// The largest level accepted.
+        max: u32,
+    },
+    /// An icosphere radius that is not positive and finite.
     #[error("icosphere radius must be positive and finite, got {0}")]
     BadRadius(Real),
+    /// A triangle naming a vertex that does not exist.
     #[error(
         "triangle {triangle} refers to vertex {vertex}, but the mesh has {n_vertices} vertices"
     )]
     BadIndex {
+        /// The triangle.
         triangle: usize,
+        /// The vertex index it names.
         vertex: u32,
+        /// The number of vertices.
         n_vertices: usize,
     },
+    /// A triangle with the same vertex twice.
     #[error("triangle {triangle} repeats a vertex")]
-    RepeatedVertex { triangle: usize },
+    RepeatedVertex {
+        /// The triangle.
+        triangle: usize,
+    },
+    /// A directed edge used by two triangles.
     #[error("directed edge ({a}, {b}) occurs twice: the mesh is non-manifold or inconsistently oriented")]
-    NonManifoldEdge { a: u32, b: u32 },
+    NonManifoldEdge {
+        /// The edge's first vertex.
+        a: u32,
+        /// The edge's second vertex.
+        b: u32,
+    },
+    /// A vertex whose triangles do not form one fan.
     #[error("vertex {vertex} has a one ring that is not a single fan of triangles")]
-    BadRing { vertex: u32 },
+    BadRing {
+        /// The vertex.
+        vertex: u32,
+    },
 }
 
 /// A triangle mesh with its connectivity. `vertices` are the positions the mesh was built
 /// with (for a membrane: the reference shape).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Mesh {
+    /// Vertex positions (lattice units for a membrane).
     pub vertices: Vec<Vector3<Real>>,
+    /// Triangles as vertex indices, counter-clockwise seen from outside (outward normals).
     pub triangles: Vec<[u32; 3]>,
     /// One rings in compressed rows: ring of `v` is `ring[ring_offsets[v]..ring_offsets[v+1]]`.
     ring_offsets: Vec<u32>,
@@ -241,6 +269,7 @@ impl Mesh {
         Mesh::new(verts, tris)
     }
 
+    /// Number of vertices (the membrane's nodes).
     pub fn n_vertices(&self) -> usize {
         self.vertices.len()
     }

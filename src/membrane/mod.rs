@@ -31,20 +31,56 @@ use crate::Real;
 /// Errors of the membrane model. Each names the parameter, element or vertex at fault.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum MembraneError {
+    /// A modulus, viscosity or curvature that is not positive and finite (c₀ need only be
+    /// finite).
     #[error("parameter {name} must be positive and finite, got {value}")]
-    BadParameter { name: &'static str, value: Real },
+    BadParameter {
+        /// The parameter (`E_s`, `E_m`, `mu_s`, `E_B`, `c0`, ...).
+        name: &'static str,
+        /// Its value.
+        value: Real,
+    },
+    /// An element whose area ratio J = A/A₀ is not positive: flipped, collapsed, or degenerate
+    /// already in the reference shape.
     #[error("element {element} is inverted or degenerate (area ratio J = {area_ratio:e})")]
-    InvertedElement { element: usize, area_ratio: Real },
+    InvertedElement {
+        /// The element (triangle index).
+        element: usize,
+        /// Its area ratio J (0 for a degenerate reference triangle).
+        area_ratio: Real,
+    },
+    /// Bending (eqs. 2.17–2.21) was asked of a mesh with a boundary.
     #[error("bending needs a closed mesh")]
     OpenMesh,
+    /// A vertex with fewer than three neighbours, too few for the curvature fit.
     #[error("vertex {vertex} has fewer than three neighbours")]
-    SmallRing { vertex: usize },
+    SmallRing {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// The curvature fit gave a non-finite κ or κ_g, or a non-positive mixed area.
     #[error("the curvature fit at vertex {vertex} failed (degenerate one ring)")]
-    BadCurvature { vertex: usize },
+    BadCurvature {
+        /// The vertex.
+        vertex: usize,
+    },
+    /// A position or force array whose length is not the mesh's vertex count.
     #[error("array length {got} does not match the mesh ({expected})")]
-    Length { expected: usize, got: usize },
+    Length {
+        /// The mesh's vertex count.
+        expected: usize,
+        /// The array's length.
+        got: usize,
+    },
+    /// A restored viscoelastic history whose length is not the membrane's element count.
     #[error("history of {got} elements does not match the membrane ({expected})")]
-    HistoryLength { expected: usize, got: usize },
+    HistoryLength {
+        /// The membrane's element count.
+        expected: usize,
+        /// The history's length.
+        got: usize,
+    },
+    /// The mesh itself is invalid.
     #[error(transparent)]
     Mesh(#[from] MeshError),
 }

@@ -32,10 +32,15 @@ pub(crate) const PALETTE: [RGBColor; 7] = [
 /// A marker shape.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Marker {
+    /// A filled circle.
     Circle,
+    /// A filled square.
     Square,
+    /// A filled triangle, point up.
     Triangle,
+    /// A filled diamond.
     Diamond,
+    /// A cross (×).
     Cross,
 }
 
@@ -267,6 +272,7 @@ struct Drawn<'a> {
 }
 
 impl Plot {
+    /// An empty plot with linear axes.
     pub fn new(
         title: impl Into<String>,
         x_label: impl Into<String>,
@@ -284,11 +290,13 @@ impl Plot {
             series: Vec::new(),
         }
     }
+    /// Both axes logarithmic (base 10).
     pub fn log_log(mut self) -> Self {
         self.x_scale = Scale::Log10;
         self.y_scale = Scale::Log10;
         self
     }
+    /// Adds a series, drawn after those already added.
     pub fn with(mut self, s: Series) -> Self {
         self.series.push(s);
         self
