@@ -83,6 +83,7 @@ pub(crate) struct Part {
 /// The error budget at one radius.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Budget {
+    /// The capsule radius a (nodes) the budget is made at.
     pub radius: Real,
     pub(crate) kt_ref: Real,
     pub(crate) d_ref: Real,
@@ -112,7 +113,10 @@ pub struct Limit {
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Study {
     pub(crate) tier: String,
+    /// Every run of the study, with its D against the published curves.
     pub runs: Vec<BiasRun>,
+    /// The error budget at the radius the study makes one at; `None` where a run it needs
+    /// is missing.
     pub budget: Option<Budget>,
     pub(crate) limits: Vec<Limit>,
     /// (correction, D/Ca at the smallest Ca, D/Ca at the next, D/Ca extrapolated to Ca → 0).

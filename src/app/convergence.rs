@@ -22,7 +22,9 @@ use std::path::Path;
 /// Which study.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
+    /// A coarse copy of the study that runs in about a minute.
     Quick,
+    /// The paper's study (levels 3, 4, 5 at a = 12.5; a = 7.5, 10, 12.5, 15 at level 4).
     Full,
 }
 
@@ -33,6 +35,7 @@ pub struct StudyPoint {
     pub(crate) mesh_level: u32,
     /// The refinement parameter: 1/a for the lattice study, 2^−level for the mesh study.
     pub h: Real,
+    /// D_xy at the stop of the shear, the quantity that converges.
     pub d_stop: Real,
     pub(crate) theta_stop: Real,
     pub(crate) steps: Real,
@@ -48,13 +51,17 @@ pub struct StudyPoint {
     pub(crate) idle_seconds: Real,
 }
 
+/// One refinement study, mesh or lattice, with its observed order where the runs allow one.
 #[derive(Clone, Debug, Serialize)]
 pub struct Study {
+    /// `mesh (fixed lattice)` or `lattice (fixed mesh)`.
     pub name: String,
+    /// The runs, coarsest first.
     pub points: Vec<StudyPoint>,
     /// `None` where the differences are not monotone (not in the asymptotic range); `note`
     /// says so.
     pub richardson: Option<Richardson>,
+    /// How the order was obtained, or why there is none.
     pub note: String,
 }
 

@@ -25,6 +25,7 @@ pub enum Expect {
 /// One corner: a name, the scene lines that differ from the coarse base, and the expectation.
 #[derive(Clone, Debug, Serialize)]
 pub struct Corner {
+    /// What the corner is, e.g. the extreme value it tries.
     pub name: &'static str,
     pub(crate) physics: &'static str,
     pub(crate) tau: Real,
@@ -32,21 +33,32 @@ pub struct Corner {
     pub(crate) recovery_kt: Real,
     /// The mesh level when the corner needs its own (else the report's).
     pub level: Option<u32>,
+    /// Whether it should run to the end or be refused.
     pub expect: Expect,
 }
 
 /// How a corner went.
 #[derive(Clone, Debug, Serialize, PartialEq)]
 pub enum Outcome {
+    /// The run reached the end of its protocol.
     Completed {
+        /// Coupled steps taken.
         steps: u64,
+        /// The largest D_xy of the samples.
         max_d: Real,
+        /// D_xy of the last sample.
         final_d: Real,
+        /// The largest |V/V₀ − 1| of the samples.
         max_volume_drift: Real,
+        /// The smallest membrane area over its initial area.
         min_area_ratio: Real,
+        /// The scene's membrane stiffness number (refused above
+        /// [`crate::units::MAX_MEMBRANE_STIFFNESS`]).
         membrane_stiffness: Real,
+        /// Wall seconds of the run.
         wall_seconds: Real,
     },
+    /// Refused before any step, with the message.
     Refused(String),
     /// A run that stopped with an error (the observer's or the membrane's).
     Failed(String),

@@ -56,7 +56,9 @@ pub enum KernelKind {
 }
 
 impl KernelKind {
+    /// Every kernel the study measures, in report order.
     pub const ALL: [KernelKind; 3] = [KernelKind::Cosine, KernelKind::Peskin4, KernelKind::Roma3];
+    /// The kernel's name in reports: `cosine`, `peskin4` or `roma3`.
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::Cosine => "cosine",
@@ -71,10 +73,13 @@ impl KernelKind {
 pub struct Case {
     /// Marker radius a (lattice units): the icosphere's vertices lie at distance a.
     pub a: Real,
+    /// Icosphere level of the marker mesh (20·4^level triangles).
     pub mesh_level: u32,
     /// Box side L (nodes; periodic in x, y, z).
     pub l: usize,
+    /// Relaxation time τ of the fluid.
     pub tau: Real,
+    /// The delta kernel that spreads and interpolates.
     pub kernel: KernelKind,
     /// Sphere centre relative to the box's central node (i.e. sub-grid position).
     pub offset: [Real; 3],
@@ -85,10 +90,12 @@ pub struct Case {
 /// One measured hydrodynamic radius.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Measurement {
+    /// The set-up measured.
     pub case: Case,
     pub(crate) markers: usize,
     /// Mean edge length of the marker mesh (lattice units).
     pub(crate) mean_edge: Real,
+    /// Lattice steps run until V converged.
     pub steps: u64,
     /// Back force per node, F/L³.
     pub g: Real,
@@ -105,9 +112,12 @@ pub struct Measurement {
     pub(crate) last_change: Real,
     /// Measured Re = U a / ν.
     pub re: Real,
+    /// The hydrodynamic radius in this box (lattice units): F/(6πμV) = a_h K(a_h/L) solved
+    /// for a_h.
     pub a_h: Real,
     /// a_h − a.
     pub delta: Real,
+    /// Wall seconds of the measurement.
     pub wall_seconds: Real,
 }
 
@@ -428,9 +438,12 @@ pub fn extrapolate(l1: Real, m1: Real, l2: Real, m2: Real) -> Option<(Real, Real
 /// box sizes at the centred offset.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Extrapolated {
+    /// The kernel.
     pub kernel: KernelKind,
+    /// The marker radius a (lattice units).
     pub a: Real,
     pub(crate) l: [usize; 2],
+    /// The isolated sphere's hydrodynamic radius (lattice units), from [`extrapolate`].
     pub a_h: Real,
     pub(crate) delta: Real,
     /// c / ((4π/3) a_h²): the O(φ) image term relative to a rigid sphere's.
@@ -439,6 +452,8 @@ pub struct Extrapolated {
     pub(crate) offset_spread: Option<Real>,
 }
 
+/// The isolated sphere's radius of every (kernel, a) with measurements in two or more box
+/// sizes at the centred offset, from the two largest boxes.
 pub fn extrapolated(ms: &[Measurement]) -> Vec<Extrapolated> {
     let mut out = Vec::new();
     for k in KernelKind::ALL {

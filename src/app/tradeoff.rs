@@ -23,17 +23,21 @@ use std::path::Path;
 /// One run of the map.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MapPoint {
+    /// `elastic` or `viscoelastic`.
     pub case: String,
     pub(crate) knob: String,
     /// The knob's setting, e.g. `radius = 6`.
     pub(crate) setting: String,
+    /// Capsule radius a (nodes).
     pub radius: Real,
     pub(crate) mesh_level: u32,
     pub(crate) tau: Real,
     pub(crate) re: Real,
+    /// D_xy at the stop of the shear.
     pub d_stop: Real,
     pub(crate) k_tau_s: Option<Real>,
     pub(crate) k_tau_r: Option<Real>,
+    /// Lattice cell updates of the run (cells × steps), its cost independent of the machine.
     pub cell_updates: Real,
     pub(crate) wall_seconds: Real,
     /// Relative errors against the case's reference (filled by the report).
@@ -49,7 +53,9 @@ pub struct MapPoint {
 /// The reference values of one case.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Reference {
+    /// `elastic` or `viscoelastic`.
     pub case: String,
+    /// The reference D_xy at the stop.
     pub d_stop: Real,
     pub(crate) k_tau_s: Option<Real>,
     pub(crate) k_tau_r: Option<Real>,
@@ -62,7 +68,9 @@ pub struct Reference {
 pub struct Map {
     pub(crate) tier: String,
     pub(crate) base: String,
+    /// Every run, each knob turned alone from the base.
     pub points: Vec<MapPoint>,
+    /// Each case's reference values.
     pub references: Vec<Reference>,
     /// err_D(a) = C a^−p fitted to each case's radius knob: (case, C, p).
     pub radius_law: Vec<(String, Real, Real)>,

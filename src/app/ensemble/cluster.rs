@@ -122,6 +122,7 @@ impl SlurmOptions {
 pub struct Planned {
     /// Index in the stage = the array task id.
     pub index: usize,
+    /// The member's label (its varied values), as in the local executor.
     pub label: String,
     /// The run folder's name under the stage's folder.
     pub dir_name: String,
@@ -148,6 +149,7 @@ pub struct Planned {
 pub struct Stage {
     /// `members` or `twins`.
     pub name: String,
+    /// The stage's members, in task-id order.
     pub members: Vec<Planned>,
 }
 
@@ -162,6 +164,7 @@ pub struct Plan {
     /// The binary the tasks run.
     pub capsule: String,
     pub(crate) options: SlurmOptions,
+    /// The stages planned so far: the members, then the twins once planned.
     pub stages: Vec<Stage>,
 }
 
@@ -512,6 +515,7 @@ pub fn read_plan(out: &Path) -> Result<Plan, SweepError> {
 /// What a plan wrote: the plan and the submit command.
 #[derive(Debug)]
 pub struct Planning {
+    /// The plan as written to `plan.json`.
     pub plan: Plan,
     /// The script that submits the members.
     pub submit: PathBuf,
@@ -671,7 +675,9 @@ pub struct Collected {
     pub states: Vec<(String, Vec<(String, State)>)>,
     /// The report's text, when one was written.
     pub report: Option<String>,
+    /// Runs (members and twins) in the report that failed.
     pub failed: usize,
+    /// Runs (members and twins) in the report.
     pub runs: usize,
     /// Members (and twins) not in the report because they have not finished.
     pub missing: Vec<String>,

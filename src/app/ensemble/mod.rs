@@ -34,18 +34,39 @@ pub mod report;
 /// A sweep file that cannot be used, in words that name the key.
 #[derive(Debug, thiserror::Error)]
 pub enum SweepError {
+    /// The sweep file cannot be read or does not parse.
     #[error("{path}: {msg}")]
-    File { path: String, msg: String },
+    File {
+        /// The sweep file.
+        path: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// A key under `[set]` or `[vary]` that names no scene field or has unusable values.
     #[error("sweep key `{key}`: {msg}")]
-    Key { key: String, msg: String },
+    Key {
+        /// The key as `section.key`.
+        key: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// No key under `[vary]` has two or more values.
     #[error(
         "the sweep varies nothing: give at least one key under [vary] with two or more values"
     )]
     NothingVaries,
+    /// One run's resolved scene is invalid or cannot be planned.
     #[error("run {label}: {msg}")]
-    Member { label: String, msg: String },
+    Member {
+        /// The run's label (its varied values).
+        label: String,
+        /// What is wrong with it.
+        msg: String,
+    },
+    /// The report or the cluster plan cannot be written.
     #[error("{0}")]
     Output(String),
+    /// `collect` found members that have not finished.
     #[error(
         "{} run(s) have not finished, so no report was written (collect again when they have, or pass --allow-incomplete to fit what there is and name the missing on the report):\n{listing}{}",
         .missing.len(),
@@ -78,6 +99,7 @@ pub struct Sweep {
 pub struct Member {
     /// The varied values, e.g. `V=0.2 eta=5`.
     pub label: String,
+    /// The base scene with `[set]` and this run's varied values applied, validated.
     pub scene: Scene,
     /// `<label>-<first 8 hex digits of the scene key>`.
     pub dir_name: String,
@@ -493,8 +515,11 @@ fn run_one(m: &Member, rdir: &Path) -> Status {
 
 /// What `capsule sweep` did: the report text and how many runs failed.
 pub struct SweepOutcome {
+    /// The report's Markdown (what `ensemble.md` holds).
     pub report: String,
+    /// Runs (members and twins) that failed.
     pub failed: usize,
+    /// Runs (members and twins) in the report.
     pub runs: usize,
 }
 

@@ -21,26 +21,35 @@ use std::path::{Path, PathBuf};
 /// One fitted time of one run.
 #[derive(Clone, Debug, Serialize)]
 pub struct Time {
+    /// The fitted time kτ (eq. 4.1 or 4.2), dimensionless.
     pub k_tau: Real,
     /// D_max (response) or D_stop (recovery).
     pub amplitude: Real,
+    /// The fit's coefficient of determination.
     pub r2: Real,
+    /// τ over the elastic time τ_e = V μ_a a / E_s.
     pub over_tau_e: Real,
+    /// τ over the bending time τ_b = V μ_a a³ / E_B; `None` without bending.
     pub over_tau_b: Option<Real>,
 }
 
 /// One run as the report sees it.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
+    /// The run's label (its varied values).
     pub label: String,
+    /// The run folder.
     pub dir: PathBuf,
+    /// The run's resolved scene.
     #[serde(skip)]
     pub scene: Scene,
     /// `None` when the run finished; the error otherwise.
     pub failed: Option<String>,
     /// The response fit or why there is none.
     pub s: Result<Time, String>,
+    /// The recovery fit or why there is none.
     pub r: Result<Time, String>,
+    /// Wall seconds the run took, from its summary.
     pub wall_seconds: Real,
 }
 
@@ -112,7 +121,9 @@ impl Row {
 /// Response (τ_s, eq. 4.1) or recovery (τ_r, eq. 4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Which {
+    /// The response under shear, τ_s (eq. 4.1).
     Response,
+    /// The recovery after the stop, τ_r (eq. 4.2).
     Recovery,
 }
 
@@ -145,6 +156,7 @@ pub struct Ensemble {
     /// η_a = μ_s/(a μ_a) = Vη, in place of the paper's η = μ_s/(a μ_c): a diagnostic of which
     /// definition makes the times bilinear.
     pub fit_s_mu_a: Result<Bilinear, String>,
+    /// The recovery's fit with η_a in place of η.
     pub fit_r_mu_a: Result<Bilinear, String>,
     /// Runs left out of a fit, and why.
     pub left_out: Vec<String>,
