@@ -75,6 +75,19 @@ pub struct LatticeUnits {
     pub(crate) steps_recovery: u64,
 }
 
+impl LatticeUnits {
+    /// Steps between two events of a cadence given in kt (0 = never): kt/k rounded, at least
+    /// one step. The run loop's sampling, checkpoints and VTK frames, and the resource
+    /// estimate of them, all use it.
+    pub(crate) fn steps_every(&self, kt: Real) -> u64 {
+        if kt <= 0.0 {
+            0
+        } else {
+            ((kt / self.k).round() as u64).max(1)
+        }
+    }
+}
+
 /// What `capsule check` prints (OpenLB's `UnitConverter::print`): the lattice, the fluid, the
 /// membrane moduli and its explicit-step stiffness, the steps.
 impl std::fmt::Display for LatticeUnits {
@@ -311,6 +324,18 @@ pub fn derive(g: &Discretisation, d: &Dimensionless) -> Result<LatticeUnits, Uni
 mod tests {
     use super::*;
 
+    /// The paper's a = 12.5, level 4 capsule in a 10 × 10 × 8 radii box.
+    fn grid(tau_outer: Real, shear_kt: Real, recovery_kt: Real) -> Discretisation {
+        Discretisation {
+            radius: 12.5,
+            mesh_level: 4,
+            box_radii: [10.0, 10.0, 8.0],
+            tau_outer,
+            shear_kt,
+            recovery_kt,
+        }
+    }
+
     fn paper() -> Dimensionless {
         Dimensionless {
             ca: 0.05,
@@ -326,18 +351,7 @@ mod tests {
     #[test]
     fn round_trip_of_the_dimensionless_groups() {
         let d = paper();
-        let u = derive(
-            &Discretisation {
-                radius: 12.5,
-                mesh_level: 4,
-                box_radii: [10.0, 10.0, 8.0],
-                tau_outer: 1.0,
-                shear_kt: 10.0,
-                recovery_kt: 5.0,
-            },
-            &d,
-        )
-        .unwrap();
+        let u = derive(&grid(1.0, 10.0, 5.0), &d).unwrap();
         assert_eq!((u.nx, u.ny, u.nz), (125, 125, 100));
         let mu_a = u.nu_outer;
         let close = |a: Real, b: Real| (a - b).abs() <= 1e-12 * b.abs();
@@ -359,46 +373,13 @@ mod tests {
     fn bad_inputs_name_the_field() {
         let mut d = paper();
         d.v = 0.001;
-        let e = derive(
-            &Discretisation {
-                radius: 12.5,
-                mesh_level: 4,
-                box_radii: [10.0, 10.0, 8.0],
-                tau_outer: 0.51,
-                shear_kt: 1.0,
-                recovery_kt: 1.0,
-            },
-            &d,
-        )
-        .unwrap_err();
+        let e = derive(&grid(0.51, 1.0, 1.0), &d).unwrap_err();
         assert_eq!(e.name, "physics.V");
-        let e = derive(
-            &Discretisation {
-                radius: 12.5,
-                mesh_level: 4,
-                box_radii: [10.0, 10.0, 8.0],
-                tau_outer: 0.5,
-                shear_kt: 1.0,
-                recovery_kt: 1.0,
-            },
-            &paper(),
-        )
-        .unwrap_err();
+        let e = derive(&grid(0.5, 1.0, 1.0), &paper()).unwrap_err();
         assert_eq!(e.name, "numerics.tau");
         let mut d = paper();
         d.re = 500.0;
-        let e = derive(
-            &Discretisation {
-                radius: 12.5,
-                mesh_level: 4,
-                box_radii: [10.0, 10.0, 8.0],
-                tau_outer: 1.0,
-                shear_kt: 1.0,
-                recovery_kt: 1.0,
-            },
-            &d,
-        )
-        .unwrap_err();
+        let e = derive(&grid(1.0, 1.0, 1.0), &d).unwrap_err();
         assert_eq!(e.name, "physics.Re");
     }
 }

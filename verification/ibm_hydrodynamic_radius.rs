@@ -17,9 +17,10 @@
 //! slope of a_h against a.
 
 use crate::common::{out_dir, sig};
+use capsule_lbm::analysis::convergence::fit_line;
 use capsule_lbm::app::hydrodynamic_radius::{
-    extrapolate, fit_line, level_for, measure, mobility, radius_of_drag, Case, KernelKind,
-    Measurement, OFFSETS,
+    extrapolate, level_for, measure, mobility, radius_of_drag, Case, KernelKind, Measurement,
+    OFFSETS,
 };
 
 fn case(a: f64, l: usize, offset: [f64; 3], kernel: KernelKind) -> Case {

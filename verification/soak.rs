@@ -17,7 +17,7 @@
 //! `SOAK_KT=20 cargo test --release soak -- --ignored` runs a shorter soak (same claims).
 
 use std::path::{Path, PathBuf};
-use std::process::{Command, Stdio};
+use std::process::{Child, Command, Stdio};
 use std::time::{Duration, Instant};
 
 const BIN: &str = env!("CARGO_BIN_EXE_capsule");
@@ -55,6 +55,22 @@ fn open_fds(pid: u32) -> Option<usize> {
     Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count())
 }
 
+/// `capsule run SCENE --out OUT --quiet` in the background, its output discarded.
+fn spawn_run(scene: &Path, out: &Path) -> Child {
+    Command::new(BIN)
+        .args([
+            "run",
+            scene.to_str().unwrap(),
+            "--out",
+            out.to_str().unwrap(),
+            "--quiet",
+        ])
+        .stdout(Stdio::null())
+        .stderr(Stdio::null())
+        .spawn()
+        .unwrap()
+}
+
 fn fingerprint(out: &Path) -> String {
     let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&s).unwrap();
@@ -78,18 +94,7 @@ fn soak_memory_flat_files_closed_resume_identical() {
     std::fs::write(&sc, scene(kt)).unwrap();
     let full = base.join("uninterrupted");
     let t0 = Instant::now();
-    let mut child = Command::new(BIN)
-        .args([
-            "run",
-            sc.to_str().unwrap(),
-            "--out",
-            full.to_str().unwrap(),
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&sc, &full);
     let pid = child.id();
     let mut trace: Vec<(f64, u64, usize)> = Vec::new();
     loop {
@@ -153,18 +158,7 @@ fn soak_memory_flat_files_closed_resume_identical() {
         x ^= x << 17;
         0.2 + 0.6 * (x % 1000) as f64 / 1000.0
     };
-    let mut child = Command::new(BIN)
-        .args([
-            "run",
-            sc.to_str().unwrap(),
-            "--out",
-            cut.to_str().unwrap(),
-            "--quiet",
-        ])
-        .stdout(Stdio::null())
-        .stderr(Stdio::null())
-        .spawn()
-        .unwrap();
+    let mut child = spawn_run(&sc, &cut);
     std::thread::sleep(Duration::from_secs_f64(frac * wall));
     // SAFETY: kill(2) on our own child.
     unsafe {

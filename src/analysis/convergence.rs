@@ -25,19 +25,7 @@ pub fn richardson(h: [Real; 3], d: [Real; 3]) -> Option<Richardson> {
     }
     let target = d12 / d23;
     let g = |p: Real| (h[0].powf(p) - h[1].powf(p)) / (h[1].powf(p) - h[2].powf(p)) - target;
-    let (mut lo, mut hi) = (0.05, 8.0);
-    if g(lo).signum() == g(hi).signum() {
-        return None;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if g(mid).signum() == g(lo).signum() {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let p = 0.5 * (lo + hi);
+    let p = bisect(g, 0.05, 8.0)?;
     let c = d12 / (h[0].powf(p) - h[1].powf(p));
     Some(Richardson {
         order: p,
@@ -45,17 +33,47 @@ pub fn richardson(h: [Real; 3], d: [Real; 3]) -> Option<Richardson> {
     })
 }
 
-/// Least-squares line through (ln x, ln y): `(e^intercept, slope)`, i.e. y ≈ C x^slope.
+/// A root of `f` in [lo, hi] by 200 bisections (to the last bit of any bracket this code
+/// uses): the midpoint of the final bracket. `None` where f has the same sign at both ends.
+pub(crate) fn bisect(f: impl Fn(Real) -> Real, lo: Real, hi: Real) -> Option<Real> {
+    let (mut lo, mut hi) = (lo, hi);
+    if f(lo).signum() == f(hi).signum() {
+        return None;
+    }
+    for _ in 0..200 {
+        let mid = 0.5 * (lo + hi);
+        if f(mid).signum() == f(lo).signum() {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    Some(0.5 * (lo + hi))
+}
+
+/// Least-squares line y ≈ s·x + y₀ through `pts`: `Some((s, y₀))`; `None` with fewer than
+/// two points or with every x equal.
+pub fn fit_line(pts: &[(Real, Real)]) -> Option<(Real, Real)> {
+    let n = pts.len() as Real;
+    if pts.len() < 2 {
+        return None;
+    }
+    let mx = pts.iter().map(|p| p.0).sum::<Real>() / n;
+    let my = pts.iter().map(|p| p.1).sum::<Real>() / n;
+    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
+    if sxx == 0.0 {
+        return None;
+    }
+    let sxy: Real = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
+    let s = sxy / sxx;
+    Some((s, my - s * mx))
+}
+
+/// Least-squares line through (ln x, ln y): `(e^intercept, slope)`, i.e. y ≈ C x^slope (NaN
+/// for both with fewer than two points or every x equal).
 pub(crate) fn log_log_fit(x: &[Real], y: &[Real]) -> (Real, Real) {
-    let n = x.len() as Real;
-    let lx: Vec<Real> = x.iter().map(|v| v.ln()).collect();
-    let ly: Vec<Real> = y.iter().map(|v| v.ln()).collect();
-    let mx = lx.iter().sum::<Real>() / n;
-    let my = ly.iter().sum::<Real>() / n;
-    let sxy: Real = lx.iter().zip(&ly).map(|(x, y)| (x - mx) * (y - my)).sum();
-    let sxx: Real = lx.iter().map(|x| (x - mx).powi(2)).sum();
-    let slope = sxy / sxx;
-    ((my - slope * mx).exp(), slope)
+    let logs: Vec<(Real, Real)> = x.iter().zip(y).map(|(x, y)| (x.ln(), y.ln())).collect();
+    fit_line(&logs).map_or((Real::NAN, Real::NAN), |(slope, y0)| (y0.exp(), slope))
 }
 
 /// Least-squares slope of log(err) against log(h): the observed order of convergence.

@@ -32,6 +32,7 @@
 //! varying L; the drag is the imposed force, so only one number (V) has to converge. Stokes regime: the body force is chosen for a Reynolds number Re = U a/ν (given
 //! per case, 1e-3 by default), and the linearity is checked by a run at 10× the force.
 
+use crate::analysis::convergence::{bisect, fit_line};
 use crate::coupling::Window;
 use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4, Roma3};
 use crate::lbm::{viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
@@ -418,19 +419,7 @@ pub fn extrapolate(l1: Real, m1: Real, l2: Real, m2: Real) -> Option<(Real, Real
     };
     // Bracket around the single-box radius.
     let a0 = radius_of_drag(1.0 / m2, l2)?;
-    let (mut lo, mut hi) = (0.5 * a0, 1.5 * a0);
-    if resid(lo).signum() == resid(hi).signum() {
-        return None;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if resid(mid).signum() == resid(lo).signum() {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let a = 0.5 * (lo + hi);
+    let a = bisect(resid, 0.5 * a0, 1.5 * a0)?;
     Some((a, (m1 - series(a, l1)) * l1.powi(3)))
 }
 
@@ -501,24 +490,6 @@ pub fn extrapolated(ms: &[Measurement]) -> Vec<Extrapolated> {
         }
     }
     out
-}
-
-/// Least-squares line y = s·x + y₀ (for a_h against a: s = 1 means a length-scale offset,
-/// y₀ = 0 a relative one).
-pub fn fit_line(pts: &[(Real, Real)]) -> Option<(Real, Real)> {
-    let n = pts.len() as Real;
-    if pts.len() < 2 {
-        return None;
-    }
-    let mx = pts.iter().map(|p| p.0).sum::<Real>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<Real>() / n;
-    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    if sxx == 0.0 {
-        return None;
-    }
-    let sxy: Real = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let s = sxy / sxx;
-    Some((s, my - s * mx))
 }
 
 /// Runs the ladder, writes `hydrodynamic_radius.md` and `.json` to `out`. Measurements

@@ -72,14 +72,6 @@ const NODE_BYTES: u64 = 1024;
 /// Bytes per triangle (reference shape, Charrier coefficients, SLS history, viscosity balls).
 const TRIANGLE_BYTES: u64 = 512;
 
-fn cadence(kt: Real, k: Real) -> u64 {
-    if kt <= 0.0 {
-        0
-    } else {
-        ((kt / k).round() as u64).max(1)
-    }
-}
-
 const SIZE: &[&str] = &["capsule.radius", "domain.size_radii"];
 const SIZE_STORAGE: &[&str] = &[
     "capsule.radius",
@@ -111,8 +103,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
     let triangles = 20u64 * 4u64.pow(level);
     let nodes = triangles / 2 + 2;
     let steps = u.steps_shear + u.steps_recovery;
-    let k = u.k;
-    let every = |kt: Real| cadence(kt, k);
+    let every = |kt: Real| u.steps_every(kt);
     let (sample, ckpt, vtk) = (
         every(scene.output.sample_every_kt),
         every(scene.output.checkpoint_every_kt),
@@ -249,35 +240,38 @@ impl Estimate {
     /// Refuses the run when it does not fit what is available, naming the fields that set
     /// the largest part.
     pub fn check(&self, avail: &Available) -> Result<(), ResourceError> {
-        if let Some(mem) = avail.memory {
-            if self.memory() > mem {
-                let top = Self::largest(&self.resident);
-                return Err(ResourceError {
-                    resource: "memory",
-                    need: self.memory(),
-                    have: mem,
-                    have_what: avail.memory_source.clone(),
-                    largest: top.what,
-                    largest_bytes: top.bytes,
-                    fields: top.set_by,
-                });
-            }
-        }
-        if let Some(disk) = avail.disk {
-            if self.disk() > disk {
-                let top = Self::largest(&self.disk);
-                return Err(ResourceError {
-                    resource: "disk",
-                    need: self.disk(),
-                    have: disk,
-                    have_what: avail.disk_source.clone(),
-                    largest: top.what,
-                    largest_bytes: top.bytes,
-                    fields: top.set_by,
-                });
-            }
-        }
-        Ok(())
+        // Memory first, then disk; the largest item of what does not fit names the fields.
+        let fits =
+            |resource, need: u64, have: Option<u64>, have_what: &String, items: &[Item]| match have
+            {
+                Some(have) if need > have => {
+                    let top = Self::largest(items);
+                    Err(ResourceError {
+                        resource,
+                        need,
+                        have,
+                        have_what: have_what.clone(),
+                        largest: top.what,
+                        largest_bytes: top.bytes,
+                        fields: top.set_by,
+                    })
+                }
+                _ => Ok(()),
+            };
+        fits(
+            "memory",
+            self.memory(),
+            avail.memory,
+            &avail.memory_source,
+            &self.resident,
+        )?;
+        fits(
+            "disk",
+            self.disk(),
+            avail.disk,
+            &avail.disk_source,
+            &self.disk,
+        )
     }
 }
 

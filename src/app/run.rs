@@ -61,15 +61,6 @@ fn row(s: &Sample) -> [Field<'_>; 11] {
     ]
 }
 
-/// Steps between two events of a cadence given in kt (0 = never).
-fn cadence(kt: Real, k: Real) -> u64 {
-    if kt <= 0.0 {
-        0
-    } else {
-        ((kt / k).round() as u64).max(1)
-    }
-}
-
 /// How a scene's lattice stores its populations (for the memory estimate).
 pub fn storage_of(scene: &Scene) -> crate::app::resources::Storage {
     use crate::lbm::{Precision, StreamPattern};
@@ -342,8 +333,7 @@ fn drive(
     opts: &RunOptions,
 ) -> Result<PathBuf, RunError> {
     let folder = RunFolder::new(out);
-    let k = sim.units().k;
-    let every = |kt: Real| cadence(kt, k);
+    let every = |kt: Real| sim.units().steps_every(kt);
     let o = &sim.scene().output;
     let (sample_every, ckpt_every, vtk_every) = (
         every(o.sample_every_kt),

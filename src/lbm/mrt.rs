@@ -300,13 +300,7 @@ pub(crate) fn collide_cell(
 /// The same collision written with the full matrices M and M⁻¹ and, for Guo, the source built
 /// in population space: the reference for the fast kernel.
 #[cfg(test)]
-pub(crate) fn collide_naive(
-    f: &mut [Real; Q],
-    force: [Real; 3],
-    s_nu: Real,
-    r: &Rates,
-    forcing: Forcing,
-) {
+fn collide_naive(f: &mut [Real; Q], force: [Real; 3], s_nu: Real, r: &Rates, forcing: Forcing) {
     use super::d3q19::{self, C, W};
     let m = d3q19::moments_naive(f);
     let rho = m[0];

@@ -751,24 +751,16 @@ fn fig6_fig7(
             .collect()
     };
     let cap = caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>());
-    let mut p6 = Plot::new(
+    let mut p6 = equivalence_plot(
         format!(
             "Fig. 6: kτ_{s} against V and V* = V + (a/b)η (eq. 4.7), {}",
             e.short
         ),
         "V (squares), V* (triangles; twins: diamonds, crosses)",
-        format!("kτ_{s}"),
-    )
-    .caption(cap.clone())
-    .with(
-        Series::line_points("η = 0: kτ against V", squares_v)
-            .marker(Marker::Square)
-            .color(0),
-    )
-    .with(
-        Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v)
-            .marker(Marker::Triangle)
-            .color(1),
+        s,
+        cap.clone(),
+        Series::line_points("η = 0: kτ against V", squares_v),
+        Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v),
     );
     for (def, name, m, c) in [
         ("eta", "elastic twins at V* (fit in η)", Marker::Diamond, 2),
@@ -787,28 +779,36 @@ fn fig6_fig7(
     let file6 = format!("ensemble{gi}_fig6_tau_{s}.svg");
     p6.write_svg(&out.join(&file6))?;
     let file7 = format!("ensemble{gi}_fig7_tau_{s}.svg");
-    Plot::new(
+    equivalence_plot(
         format!(
             "Fig. 7: kτ_{s} against η and η* = (b/a)(V − V_0) (eq. 4.8), {}",
             e.short
         ),
         "η (squares), η* (triangles)",
-        format!("kτ_{s}"),
-    )
-    .caption(cap)
-    .with(
-        Series::line_points(format!("V = {base}: kτ against η"), squares_eta)
-            .marker(Marker::Square)
-            .color(0),
-    )
-    .with(
-        Series::points(format!("η = 0, V > {base}: kτ against η*"), tri_eta)
-            .marker(Marker::Triangle)
-            .color(1),
+        s,
+        cap,
+        Series::line_points(format!("V = {base}: kτ against η"), squares_eta),
+        Series::points(format!("η = 0, V > {base}: kτ against η*"), tri_eta),
     )
     .write_svg(&out.join(&file7))?;
     let _ = writeln!(md, "![]({file6}) ![]({file7})");
     Ok(())
+}
+
+/// The frame Figs. 6 and 7 share: kτ_s or kτ_r of the runs that vary one quantity alone
+/// (squares, joined) and of the runs moved onto its axis by eq. 4.7 or 4.8 (triangles).
+fn equivalence_plot(
+    title: String,
+    x_label: &str,
+    s: &str,
+    caption: String,
+    alone: Series,
+    moved: Series,
+) -> Plot {
+    Plot::new(title, x_label, format!("kτ_{s}"))
+        .caption(caption)
+        .with(alone.marker(Marker::Square).color(0))
+        .with(moved.marker(Marker::Triangle).color(1))
 }
 
 /// The twins table: each viscoelastic run against its elastic twin at V*.
