@@ -142,11 +142,12 @@ fn fit_tau(
     for _ in 0..8 {
         let h = tau * 1e-6;
         let curv = (grad(tau + h) - grad(tau - h)) / (2.0 * h);
-        if !(curv > 0.0) {
+        // A NaN curvature or step ends the refinement like a non-positive one.
+        if curv.is_nan() || curv <= 0.0 {
             break;
         }
         let next = tau - grad(tau) / curv;
-        if !(next > 0.0) || sse(next) > sse(tau) {
+        if next.is_nan() || next <= 0.0 || sse(next) > sse(tau) {
             break;
         }
         tau = next;

@@ -111,7 +111,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
     );
     let has_field = scene.physics.v != 1.0;
     // Time series: one row per sample, plus the stop and the last step.
-    let rows = if sample > 0 { steps / sample + 3 } else { 3 };
+    let rows = steps.checked_div(sample).map_or(3, |r| r + 3);
 
     let mut resident = vec![
         Item {
@@ -186,8 +186,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
             set_by: CHECKPOINT,
         });
     }
-    if vtk > 0 {
-        let frames = steps / vtk;
+    if let Some(frames) = steps.checked_div(vtk) {
         let arrays = if has_field { 5 } else { 4 };
         let b64 = |bytes: u64| (bytes + 8).div_ceil(3) * 4;
         let vti = arrays * b64(n * 8) + 2048;
@@ -447,7 +446,10 @@ fn address_space_room() -> Option<u64> {
                 .trim();
             kb.parse::<u64>().ok()
         })? * 1024;
-        Some((lim.rlim_cur as u64).saturating_sub(vm))
+        // rlim_t is u64 on 64-bit Linux and u32 on 32-bit: the cast is not a no-op there.
+        #[allow(clippy::unnecessary_cast)]
+        let cur = lim.rlim_cur as u64;
+        Some(cur.saturating_sub(vm))
     }
     #[cfg(not(target_os = "linux"))]
     {

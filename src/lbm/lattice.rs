@@ -392,8 +392,8 @@ impl Lattice {
                 for x in 0..d.nx {
                     let (rho, u) = self.density_velocity(x, y, z);
                     out.0[x] = rho;
-                    for k in 0..3 {
-                        out.1[k][x] = u[k];
+                    for (component, uk) in out.1.iter_mut().zip(u) {
+                        component[x] = uk;
                     }
                 }
                 out
@@ -446,10 +446,10 @@ impl Lattice {
         let d = self.params.dims;
         let mut out = vec![0.0; Q * self.stride];
         if !self.swapped {
-            for i in 0..Q {
+            for (i, &w) in W.iter().enumerate() {
                 let r = i * self.stride..i * self.stride + self.n;
                 for (o, v) in out[r.clone()].iter_mut().zip(&a[r]) {
-                    *o = map(*v, W[i]);
+                    *o = map(*v, w);
                 }
             }
             return out;

@@ -36,6 +36,10 @@ struct Element {
     area0: Real,
 }
 
+/// An element's deformation in the common plane: the 2×2 deformation gradient F, the signed
+/// area ratio J, and the deformed plane's axes e1, e2.
+type Deformation = (Matrix2<Real>, Real, Vector3<Real>, Vector3<Real>);
+
 /// A capsule membrane: the reference mesh, the constitutive law, optional bending, the
 /// per-element history (viscoelastic laws only) and the scratch buffers of the force kernels.
 #[derive(Clone, Debug)]
@@ -296,7 +300,7 @@ impl Membrane {
         e: usize,
         t: &[u32; 3],
         positions: &[Vector3<Real>],
-    ) -> Result<(Matrix2<Real>, Real, Vector3<Real>, Vector3<Real>), MembraneError> {
+    ) -> Result<Deformation, MembraneError> {
         let el = &self.elements[e];
         let x = [
             positions[t[0] as usize],
