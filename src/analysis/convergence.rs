@@ -1,7 +1,8 @@
 //! Convergence of refinement studies: the observed order of a sequence of errors, the
 //! Richardson fit D(h) = D∞ + C h^p through three runs, and the error law err = C h^p on log
-//! axes. Used by the convergence report (paper Fig. 3), the speed–accuracy map and the
-//! verification cases' order bands.
+//! axes (a least-squares line, also fitted on linear axes by the hydrodynamic-radius study).
+//! Used by the convergence report (paper Fig. 3), the speed–accuracy map and the verification
+//! cases' order bands.
 
 use crate::Real;
 use serde::Serialize;
