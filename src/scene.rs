@@ -267,17 +267,22 @@ impl Default for OutputSection {
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize, Default)]
 #[serde(deny_unknown_fields, default)]
 pub struct Scene {
+    /// `[capsule]`: radius and mesh.
     pub capsule: CapsuleSection,
+    /// `[physics]`: the dimensionless groups Ca, Re, V, η, G, Eb, c₀.
     pub physics: PhysicsSection,
+    /// `[protocol]`: shear and recovery durations and how the shear starts and stops.
     pub protocol: ProtocolSection,
+    /// `[numerics]`: τ, forcing, kernel, curvature fit, storage, threads.
     pub numerics: NumericsSection,
-    pub domain: DomainSection,
+    pub(crate) domain: DomainSection,
+    /// `[output]`: sampling, checkpoints, VTK, stability bounds.
     pub output: OutputSection,
 }
 
 /// The membrane's viscosity, decided by η and G.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
-pub enum MembraneViscosity {
+pub(crate) enum MembraneViscosity {
     /// η = 0: purely elastic, no history kept.
     None,
     /// η > 0, G finite: the standard linear solid (eqs. 2.13–2.15).
@@ -290,9 +295,9 @@ pub enum MembraneViscosity {
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub struct Models {
     /// The viscosity field (eqs. 2.9–2.10): V ≠ 1.
-    pub viscosity_field: bool,
+    pub(crate) viscosity_field: bool,
     /// The membrane viscosity.
-    pub membrane_viscosity: MembraneViscosity,
+    pub(crate) membrane_viscosity: MembraneViscosity,
     /// Helfrich bending (eqs. 2.17–2.21): Eb > 0.
     pub bending: bool,
 }
@@ -315,12 +320,17 @@ pub struct Params {
 /// A scene that cannot run, naming the field and the bound.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
 pub enum SceneError {
+    /// The TOML does not parse or names an unknown key (the file and the parser's message).
     #[error("scene file: {0}")]
     Parse(String),
+    /// A field outside its valid range.
     #[error("{field} = {value}: {bound}")]
     Field {
+        /// The field as `section.key`.
         field: String,
+        /// Its value.
         value: String,
+        /// The bound it broke.
         bound: String,
     },
 }
@@ -609,7 +619,7 @@ impl Scene {
     }
 
     /// The dimensionless physics (paper §3).
-    pub fn dimensionless(&self) -> Dimensionless {
+    pub(crate) fn dimensionless(&self) -> Dimensionless {
         let p = &self.physics;
         Dimensionless {
             ca: p.ca,

@@ -22,39 +22,46 @@ use std::path::Path;
 /// Which study.
 #[derive(Clone, Copy, Debug, PartialEq, Eq)]
 pub enum Tier {
+    /// A coarse copy of the study that runs in about a minute.
     Quick,
+    /// The paper's study (levels 3, 4, 5 at a = 12.5; a = 7.5, 10, 12.5, 15 at level 4).
     Full,
 }
 
 /// One run of a study.
 #[derive(Clone, Debug, Serialize)]
 pub struct StudyPoint {
-    pub radius: Real,
-    pub mesh_level: u32,
+    pub(crate) radius: Real,
+    pub(crate) mesh_level: u32,
     /// The refinement parameter: 1/a for the lattice study, 2^−level for the mesh study.
     pub h: Real,
+    /// D_xy at the stop of the shear, the quantity that converges.
     pub d_stop: Real,
-    pub theta_stop: Real,
-    pub steps: Real,
-    pub cell_updates: Real,
+    pub(crate) theta_stop: Real,
+    pub(crate) steps: Real,
+    pub(crate) cell_updates: Real,
     /// Wall seconds the run took, as recorded in its summary (across resumes; includes the
     /// slowdown from whatever else the machine ran meanwhile).
     pub wall_seconds: Real,
     /// Milliseconds per coupled step on this machine with this build, the fastest of five
     /// rounds of twenty steps timed when the report is written.
-    pub step_ms: Real,
+    pub(crate) step_ms: Real,
     /// `steps × step_ms`: the cost of the run on an otherwise idle machine; the error-vs-cost
     /// plot uses it.
-    pub idle_seconds: Real,
+    pub(crate) idle_seconds: Real,
 }
 
+/// One refinement study, mesh or lattice, with its observed order where the runs allow one.
 #[derive(Clone, Debug, Serialize)]
 pub struct Study {
+    /// `mesh (fixed lattice)` or `lattice (fixed mesh)`.
     pub name: String,
+    /// The runs, coarsest first.
     pub points: Vec<StudyPoint>,
     /// `None` where the differences are not monotone (not in the asymptotic range); `note`
     /// says so.
     pub richardson: Option<Richardson>,
+    /// How the order was obtained, or why there is none.
     pub note: String,
 }
 

@@ -32,6 +32,7 @@
 //! varying L; the drag is the imposed force, so only one number (V) has to converge. Stokes regime: the body force is chosen for a Reynolds number Re = U a/ν (given
 //! per case, 1e-3 by default), and the linearity is checked by a run at 10× the force.
 
+use crate::analysis::convergence::{bisect, fit_line};
 use crate::coupling::Window;
 use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4, Roma3};
 use crate::lbm::{viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
@@ -56,7 +57,9 @@ pub enum KernelKind {
 }
 
 impl KernelKind {
+    /// Every kernel the study measures, in report order.
     pub const ALL: [KernelKind; 3] = [KernelKind::Cosine, KernelKind::Peskin4, KernelKind::Roma3];
+    /// The kernel's name in reports: `cosine`, `peskin4` or `roma3`.
     pub fn name(self) -> &'static str {
         match self {
             KernelKind::Cosine => "cosine",
@@ -71,10 +74,13 @@ impl KernelKind {
 pub struct Case {
     /// Marker radius a (lattice units): the icosphere's vertices lie at distance a.
     pub a: Real,
+    /// Icosphere level of the marker mesh (20·4^level triangles).
     pub mesh_level: u32,
     /// Box side L (nodes; periodic in x, y, z).
     pub l: usize,
+    /// Relaxation time τ of the fluid.
     pub tau: Real,
+    /// The delta kernel that spreads and interpolates.
     pub kernel: KernelKind,
     /// Sphere centre relative to the box's central node (i.e. sub-grid position).
     pub offset: [Real; 3],
@@ -85,10 +91,12 @@ pub struct Case {
 /// One measured hydrodynamic radius.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Measurement {
+    /// The set-up measured.
     pub case: Case,
-    pub markers: usize,
+    pub(crate) markers: usize,
     /// Mean edge length of the marker mesh (lattice units).
-    pub mean_edge: Real,
+    pub(crate) mean_edge: Real,
+    /// Lattice steps run until V converged.
     pub steps: u64,
     /// Back force per node, F/L³.
     pub g: Real,
@@ -96,31 +104,34 @@ pub struct Measurement {
     pub drag: Real,
     /// Largest deviation of a marker's velocity from the shell's mean, relative to it (how
     /// far the uniform traction is from moving the shell rigidly).
-    pub nonrigid: Real,
+    pub(crate) nonrigid: Real,
     /// Mean velocity of the box (zero up to round-off).
-    pub u_mean: Real,
+    pub(crate) u_mean: Real,
     /// The shell's velocity V (area-weighted mean of the interpolated marker velocities).
-    pub v_sphere: Real,
+    pub(crate) v_sphere: Real,
     /// Change of V over the last check interval, relative to V.
-    pub last_change: Real,
+    pub(crate) last_change: Real,
     /// Measured Re = U a / ν.
     pub re: Real,
+    /// The hydrodynamic radius in this box (lattice units): F/(6πμV) = a_h K(a_h/L) solved
+    /// for a_h.
     pub a_h: Real,
     /// a_h − a.
     pub delta: Real,
+    /// Wall seconds of the measurement.
     pub wall_seconds: Real,
 }
 
 /// 1/K of a simple cubic array of spheres at volume fraction φ: Sangani & Acrivos (1982)
 /// eq. (39) coefficients, the first three terms Hasimoto's (1959).
-pub fn inverse_drag_factor(phi: Real) -> Real {
+pub(crate) fn inverse_drag_factor(phi: Real) -> Real {
     let x = phi.cbrt();
     1.0 - 1.7601 * x + x.powi(3) - 1.5593 * x.powi(6) + 3.9799 * x.powi(8) - 3.0734 * x.powi(10)
 }
 
 /// Drag of a sphere of radius `a` in a simple cubic array of period `l`, per unit 6πμU:
 /// a K(φ).
-pub fn reduced_drag(a: Real, l: Real) -> Real {
+pub(crate) fn reduced_drag(a: Real, l: Real) -> Real {
     let phi = 4.0 / 3.0 * PI * (a / l).powi(3);
     a / inverse_drag_factor(phi)
 }
@@ -408,19 +419,7 @@ pub fn extrapolate(l1: Real, m1: Real, l2: Real, m2: Real) -> Option<(Real, Real
     };
     // Bracket around the single-box radius.
     let a0 = radius_of_drag(1.0 / m2, l2)?;
-    let (mut lo, mut hi) = (0.5 * a0, 1.5 * a0);
-    if resid(lo).signum() == resid(hi).signum() {
-        return None;
-    }
-    for _ in 0..200 {
-        let mid = 0.5 * (lo + hi);
-        if resid(mid).signum() == resid(lo).signum() {
-            lo = mid;
-        } else {
-            hi = mid;
-        }
-    }
-    let a = 0.5 * (lo + hi);
+    let a = bisect(resid, 0.5 * a0, 1.5 * a0)?;
     Some((a, (m1 - series(a, l1)) * l1.powi(3)))
 }
 
@@ -428,17 +427,22 @@ pub fn extrapolate(l1: Real, m1: Real, l2: Real, m2: Real) -> Option<(Real, Real
 /// box sizes at the centred offset.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Extrapolated {
+    /// The kernel.
     pub kernel: KernelKind,
+    /// The marker radius a (lattice units).
     pub a: Real,
-    pub l: [usize; 2],
+    pub(crate) l: [usize; 2],
+    /// The isolated sphere's hydrodynamic radius (lattice units), from [`extrapolate`].
     pub a_h: Real,
-    pub delta: Real,
+    pub(crate) delta: Real,
     /// c / ((4π/3) a_h²): the O(φ) image term relative to a rigid sphere's.
-    pub phi_term: Real,
+    pub(crate) phi_term: Real,
     /// Spread (max − min) of the single-box δ over the sub-grid offsets at the smaller box.
-    pub offset_spread: Option<Real>,
+    pub(crate) offset_spread: Option<Real>,
 }
 
+/// The isolated sphere's radius of every (kernel, a) with measurements in two or more box
+/// sizes at the centred offset, from the two largest boxes.
 pub fn extrapolated(ms: &[Measurement]) -> Vec<Extrapolated> {
     let mut out = Vec::new();
     for k in KernelKind::ALL {
@@ -486,24 +490,6 @@ pub fn extrapolated(ms: &[Measurement]) -> Vec<Extrapolated> {
         }
     }
     out
-}
-
-/// Least-squares line y = s·x + y₀ (for a_h against a: s = 1 means a length-scale offset,
-/// y₀ = 0 a relative one).
-pub fn fit_line(pts: &[(Real, Real)]) -> Option<(Real, Real)> {
-    let n = pts.len() as Real;
-    if pts.len() < 2 {
-        return None;
-    }
-    let mx = pts.iter().map(|p| p.0).sum::<Real>() / n;
-    let my = pts.iter().map(|p| p.1).sum::<Real>() / n;
-    let sxx: Real = pts.iter().map(|p| (p.0 - mx).powi(2)).sum();
-    if sxx == 0.0 {
-        return None;
-    }
-    let sxy: Real = pts.iter().map(|p| (p.0 - mx) * (p.1 - my)).sum();
-    let s = sxy / sxx;
-    Some((s, my - s * mx))
 }
 
 /// Runs the ladder, writes `hydrodynamic_radius.md` and `.json` to `out`. Measurements
@@ -554,7 +540,7 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<Vec<Measurement>, S
 }
 
 /// The report's markdown from a set of measurements.
-pub fn markdown(ms: &[Measurement], full: bool) -> String {
+pub(crate) fn markdown(ms: &[Measurement], full: bool) -> String {
     let mut s = String::new();
     let tier = if full { "full" } else { "quick" };
     let _ = writeln!(

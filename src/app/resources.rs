@@ -24,12 +24,13 @@ pub struct Storage {
     /// 2 for the two-array pull sweep, 1 for in-place streaming.
     pub arrays: u64,
     /// 8 for f64, 4 for f32 storage.
-    pub bytes_per_value: u64,
+    pub(crate) bytes_per_value: u64,
 }
 
 impl Storage {
     /// Two f64 arrays: the pull sweep in double precision.
-    pub const TWO_ARRAY_F64: Storage = Storage {
+    #[cfg(test)]
+    pub(crate) const TWO_ARRAY_F64: Storage = Storage {
         arrays: 2,
         bytes_per_value: 8,
     };
@@ -43,7 +44,7 @@ pub struct Item {
     /// Bytes.
     pub bytes: u64,
     /// The scene fields that set its size, the most direct first.
-    pub set_by: &'static [&'static str],
+    pub(crate) set_by: &'static [&'static str],
 }
 
 /// Memory and disk a run needs.
@@ -70,14 +71,6 @@ const ROW_BYTES: u64 = 200;
 const NODE_BYTES: u64 = 1024;
 /// Bytes per triangle (reference shape, Charrier coefficients, SLS history, viscosity balls).
 const TRIANGLE_BYTES: u64 = 512;
-
-fn cadence(kt: Real, k: Real) -> u64 {
-    if kt <= 0.0 {
-        0
-    } else {
-        ((kt / k).round() as u64).max(1)
-    }
-}
 
 const SIZE: &[&str] = &["capsule.radius", "domain.size_radii"];
 const SIZE_STORAGE: &[&str] = &[
@@ -110,8 +103,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
     let triangles = 20u64 * 4u64.pow(level);
     let nodes = triangles / 2 + 2;
     let steps = u.steps_shear + u.steps_recovery;
-    let k = u.k;
-    let every = |kt: Real| cadence(kt, k);
+    let every = |kt: Real| u.steps_every(kt);
     let (sample, ckpt, vtk) = (
         every(scene.output.sample_every_kt),
         every(scene.output.checkpoint_every_kt),
@@ -119,7 +111,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
     );
     let has_field = scene.physics.v != 1.0;
     // Time series: one row per sample, plus the stop and the last step.
-    let rows = if sample > 0 { steps / sample + 3 } else { 3 };
+    let rows = steps.checked_div(sample).map_or(3, |r| r + 3);
 
     let mut resident = vec![
         Item {
@@ -194,8 +186,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
             set_by: CHECKPOINT,
         });
     }
-    if vtk > 0 {
-        let frames = steps / vtk;
+    if let Some(frames) = steps.checked_div(vtk) {
         let arrays = if has_field { 5 } else { 4 };
         let b64 = |bytes: u64| (bytes + 8).div_ceil(3) * 4;
         let vti = arrays * b64(n * 8) + 2048;
@@ -248,35 +239,38 @@ impl Estimate {
     /// Refuses the run when it does not fit what is available, naming the fields that set
     /// the largest part.
     pub fn check(&self, avail: &Available) -> Result<(), ResourceError> {
-        if let Some(mem) = avail.memory {
-            if self.memory() > mem {
-                let top = Self::largest(&self.resident);
-                return Err(ResourceError {
-                    resource: "memory",
-                    need: self.memory(),
-                    have: mem,
-                    have_what: avail.memory_source.clone(),
-                    largest: top.what,
-                    largest_bytes: top.bytes,
-                    fields: top.set_by,
-                });
-            }
-        }
-        if let Some(disk) = avail.disk {
-            if self.disk() > disk {
-                let top = Self::largest(&self.disk);
-                return Err(ResourceError {
-                    resource: "disk",
-                    need: self.disk(),
-                    have: disk,
-                    have_what: avail.disk_source.clone(),
-                    largest: top.what,
-                    largest_bytes: top.bytes,
-                    fields: top.set_by,
-                });
-            }
-        }
-        Ok(())
+        // Memory first, then disk; the largest item of what does not fit names the fields.
+        let fits =
+            |resource, need: u64, have: Option<u64>, have_what: &String, items: &[Item]| match have
+            {
+                Some(have) if need > have => {
+                    let top = Self::largest(items);
+                    Err(ResourceError {
+                        resource,
+                        need,
+                        have,
+                        have_what: have_what.clone(),
+                        largest: top.what,
+                        largest_bytes: top.bytes,
+                        fields: top.set_by,
+                    })
+                }
+                _ => Ok(()),
+            };
+        fits(
+            "memory",
+            self.memory(),
+            avail.memory,
+            &avail.memory_source,
+            &self.resident,
+        )?;
+        fits(
+            "disk",
+            self.disk(),
+            avail.disk,
+            &avail.disk_source,
+            &self.disk,
+        )
     }
 }
 
@@ -288,23 +282,23 @@ impl Estimate {
 )]
 pub struct ResourceError {
     /// `memory` or `disk`.
-    pub resource: &'static str,
+    pub(crate) resource: &'static str,
     /// Estimated bytes.
     pub need: u64,
     /// Available bytes.
     pub have: u64,
     /// Where the available figure comes from.
-    pub have_what: String,
+    pub(crate) have_what: String,
     /// The largest item and its size.
     pub largest: &'static str,
     /// Bytes of the largest item.
-    pub largest_bytes: u64,
+    pub(crate) largest_bytes: u64,
     /// The scene fields that set it.
     pub fields: &'static [&'static str],
 }
 
 /// Bytes in binary units with three digits (`1.23 GiB`).
-pub fn human(b: u64) -> String {
+pub(crate) fn human(b: u64) -> String {
     let units = ["B", "KiB", "MiB", "GiB", "TiB"];
     let mut v = b as f64;
     let mut i = 0;
@@ -327,11 +321,11 @@ pub struct Available {
     /// Bytes of memory the run may take.
     pub memory: Option<u64>,
     /// Which limit set it.
-    pub memory_source: String,
+    pub(crate) memory_source: String,
     /// Bytes free to an unprivileged writer on the output folder's disk.
     pub disk: Option<u64>,
     /// Which folder's disk.
-    pub disk_source: String,
+    pub(crate) disk_source: String,
 }
 
 impl Available {
@@ -387,7 +381,7 @@ fn nearest_existing(p: &Path) -> std::path::PathBuf {
 }
 
 /// A `kB` field of `/proc/self/status` (`VmSize`, `VmHWM`, ...) in bytes.
-pub fn self_status_bytes(key: &str) -> Option<u64> {
+pub(crate) fn self_status_bytes(key: &str) -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     s.lines().find_map(|l| {
         let kb: u64 = l
@@ -452,7 +446,10 @@ fn address_space_room() -> Option<u64> {
                 .trim();
             kb.parse::<u64>().ok()
         })? * 1024;
-        Some((lim.rlim_cur as u64).saturating_sub(vm))
+        // rlim_t is u64 on 64-bit Linux and u32 on 32-bit: the cast is not a no-op there.
+        #[allow(clippy::unnecessary_cast)]
+        let cur = lim.rlim_cur as u64;
+        Some(cur.saturating_sub(vm))
     }
     #[cfg(not(target_os = "linux"))]
     {
@@ -480,7 +477,7 @@ fn free_space(dir: &Path) -> Option<u64> {
 
 /// The estimate of `scene` against this machine for a run writing into `out`: the one call
 /// `check`, `run` and `sweep` make before anything is allocated or written.
-pub fn preflight(
+pub(crate) fn preflight(
     scene: &Scene,
     storage: Storage,
     out: &Path,
@@ -494,7 +491,7 @@ pub fn preflight(
 
 /// Why a scene cannot start: its lattice units are invalid, or it does not fit.
 #[derive(Clone, Debug, PartialEq, thiserror::Error)]
-pub enum PreflightError {
+pub(crate) enum PreflightError {
     /// The scene does not derive valid lattice units.
     #[error(transparent)]
     Scene(crate::scene::SceneError),

@@ -23,36 +23,42 @@ use std::path::Path;
 /// One run of the map.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct MapPoint {
+    /// `elastic` or `viscoelastic`.
     pub case: String,
-    pub knob: String,
+    pub(crate) knob: String,
     /// The knob's setting, e.g. `radius = 6`.
-    pub setting: String,
+    pub(crate) setting: String,
+    /// Capsule radius a (nodes).
     pub radius: Real,
-    pub mesh_level: u32,
-    pub tau: Real,
-    pub re: Real,
+    pub(crate) mesh_level: u32,
+    pub(crate) tau: Real,
+    pub(crate) re: Real,
+    /// D_xy at the stop of the shear.
     pub d_stop: Real,
-    pub k_tau_s: Option<Real>,
-    pub k_tau_r: Option<Real>,
+    pub(crate) k_tau_s: Option<Real>,
+    pub(crate) k_tau_r: Option<Real>,
+    /// Lattice cell updates of the run (cells × steps), its cost independent of the machine.
     pub cell_updates: Real,
-    pub wall_seconds: Real,
+    pub(crate) wall_seconds: Real,
     /// Relative errors against the case's reference (filled by the report).
     pub err_d: Real,
-    pub err_s: Option<Real>,
-    pub err_r: Option<Real>,
+    pub(crate) err_s: Option<Real>,
+    pub(crate) err_r: Option<Real>,
     /// On the Pareto front of (wall seconds, D error), and of (wall seconds, kτ_r error).
-    pub pareto: bool,
+    pub(crate) pareto: bool,
     #[serde(default)]
-    pub pareto_r: bool,
+    pub(crate) pareto_r: bool,
 }
 
 /// The reference values of one case.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Reference {
+    /// `elastic` or `viscoelastic`.
     pub case: String,
+    /// The reference D_xy at the stop.
     pub d_stop: Real,
-    pub k_tau_s: Option<Real>,
-    pub k_tau_r: Option<Real>,
+    pub(crate) k_tau_s: Option<Real>,
+    pub(crate) k_tau_r: Option<Real>,
     /// How each was obtained.
     pub how: String,
 }
@@ -60,16 +66,18 @@ pub struct Reference {
 /// The map as written to `tradeoff.json`.
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Map {
-    pub tier: String,
-    pub base: String,
+    pub(crate) tier: String,
+    pub(crate) base: String,
+    /// Every run, each knob turned alone from the base.
     pub points: Vec<MapPoint>,
+    /// Each case's reference values.
     pub references: Vec<Reference>,
     /// err_D(a) = C a^−p fitted to each case's radius knob: (case, C, p).
     pub radius_law: Vec<(String, Real, Real)>,
     /// (physics, ms per coupled step, extra over the base step as a fraction) at the paper's
     /// resolution (full tier only).
     #[serde(default)]
-    pub physics_costs: Vec<(String, Real, Real)>,
+    pub(crate) physics_costs: Vec<(String, Real, Real)>,
 }
 
 type Setting = (&'static str, &'static str, Vec<(&'static str, toml::Value)>);
@@ -477,7 +485,7 @@ pub fn plot_work_precision(out: &Path, map: &Map) -> Result<Vec<String>, String>
 
 /// The curated speed-accuracy map (`capsule report tradeoff --tier full --out
 /// reports/tradeoff`), built into the binary so `capsule check` finds it wherever it runs.
-pub const BUILT_IN_MAP: &str = include_str!("../../reports/tradeoff/tradeoff.json");
+pub(crate) const BUILT_IN_MAP: &str = include_str!("../../reports/tradeoff/tradeoff.json");
 
 /// `capsule check`'s estimate from a map: the expected relative D error at radius `a` from the
 /// case's radius law, and, for a target error, the cheapest run of the map that reached it.

@@ -5,8 +5,8 @@
 //! | bytes        | field                                                        |
 //! |--------------|--------------------------------------------------------------|
 //! | 12           | magic `b"CAPSULECKPT\0"`                                     |
-//! | 4            | format version `u32` ([`FORMAT_VERSION`])                    |
-//! | 4            | scene key length `u32` (at most [`MAX_KEY_LEN`])             |
+//! | 4            | format version `u32` (`FORMAT_VERSION`)                    |
+//! | 4            | scene key length `u32` (at most `MAX_KEY_LEN`)             |
 //! | key length   | scene key, UTF-8                                             |
 //! | 8            | step `u64`                                                   |
 //! | 8            | payload length `u64`                                         |
@@ -26,11 +26,11 @@ use std::path::{Path, PathBuf};
 use super::hash::{xxh64, HashingWriter, Xxh64};
 
 /// First bytes of every checkpoint.
-pub const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
+pub(crate) const MAGIC: [u8; 12] = *b"CAPSULECKPT\0";
 /// Bumped whenever the layout above or the meaning of the payload changes.
-pub const FORMAT_VERSION: u32 = 2;
+pub(crate) const FORMAT_VERSION: u32 = 2;
 /// Longest accepted scene key; a longer length field means a damaged header.
-pub const MAX_KEY_LEN: usize = 1 << 20;
+pub(crate) const MAX_KEY_LEN: usize = 1 << 20;
 
 /// Magic, version and key length: the fixed part before the key.
 const PREFIX_LEN: usize = 12 + 4 + 4;
@@ -41,45 +41,78 @@ const CHECKSUM_LEN: usize = 8;
 /// What [`peek`] reports without reading the payload.
 #[derive(Debug, Clone, PartialEq, Eq)]
 pub struct Header {
-    pub magic: [u8; 12],
-    pub version: u32,
-    pub scene_key: String,
+    pub(crate) magic: [u8; 12],
+    pub(crate) version: u32,
+    pub(crate) scene_key: String,
+    /// The lattice step the checkpoint was taken at.
     pub step: u64,
-    pub payload_len: u64,
+    pub(crate) payload_len: u64,
 }
 
+/// Why a checkpoint cannot be written or read back, naming the file.
 #[derive(Debug, thiserror::Error)]
 pub enum CheckpointError {
+    /// Reading or writing the file failed.
     #[error("checkpoint {}: {source}", path.display())]
     Io {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The file does not start with the checkpoint magic.
     #[error("{} is not a capsule-lbm checkpoint (its first bytes are not the checkpoint magic)", path.display())]
-    NotACheckpoint { path: PathBuf },
+    NotACheckpoint {
+        /// The file.
+        path: PathBuf,
+    },
+    /// The file was written in another format version.
     #[error("checkpoint {} has format version {found}; this build reads version {expected}", path.display())]
     Version {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The version in the file.
         found: u32,
+        /// The version this build reads.
         expected: u32,
     },
+    /// The file is shorter than its header says.
     #[error("checkpoint {} is truncated: {found_bytes} bytes on disk, {expected_bytes} expected (an interrupted copy?)", path.display())]
     Truncated {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The length the header implies.
         expected_bytes: u64,
+        /// The length on disk.
         found_bytes: u64,
     },
+    /// The checksum or a length field does not match.
     #[error("checkpoint {} is corrupt: {detail}", path.display())]
-    Corrupt { path: PathBuf, detail: &'static str },
+    Corrupt {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// What does not match.
+        detail: &'static str,
+    },
+    /// The checkpoint's scene key is not the resuming scene's.
     #[error("checkpoint {} was written by a different scene (its key is {:?}, this scene's is {:?})", path.display(), short(.found), short(.expected))]
     ForeignScene {
+        /// The checkpoint file.
         path: PathBuf,
+        /// The key in the file.
         found: String,
+        /// The resuming scene's key.
         expected: String,
     },
+    /// The checksum matches but the payload is not this build's simulation state.
     #[error("checkpoint {} is intact but does not decode as this build's state: {msg}", path.display())]
-    Decode { path: PathBuf, msg: String },
+    Decode {
+        /// The checkpoint file.
+        path: PathBuf,
+        /// The decoder's message.
+        msg: String,
+    },
 }
 
 /// A key as shown in messages: canonical scene strings can be long.
@@ -206,7 +239,7 @@ impl Write for Counter {
 /// canonically) as `xxh64:` and 16 hex digits. Passing the canonical string itself to
 /// [`write()`] works too and makes a [`CheckpointError::ForeignScene`] message show what
 /// differs.
-pub fn scene_key(canonical_scene: &str) -> String {
+pub(crate) fn scene_key(canonical_scene: &str) -> String {
     format!("xxh64:{:016x}", xxh64(canonical_scene.as_bytes(), 0))
 }
 
@@ -253,7 +286,7 @@ pub fn read<T: DeserializeOwned>(
     Ok((header.step, state))
 }
 
-/// Reads and checks the header only (at most the fixed fields plus [`MAX_KEY_LEN`] bytes),
+/// Reads and checks the header only (at most the fixed fields plus `MAX_KEY_LEN` bytes),
 /// including that the file is long enough for the payload it announces. The checksum is not
 /// verified: that needs the payload, i.e. [`read()`].
 pub fn peek(path: &Path) -> Result<Header, CheckpointError> {

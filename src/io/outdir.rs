@@ -2,29 +2,53 @@
 
 use std::path::{Path, PathBuf};
 
+/// Why a run's output folder cannot be used, naming the folder.
 #[derive(Debug, thiserror::Error)]
 pub enum OutputDirError {
+    /// The folder does not exist and cannot be created.
     #[error("output folder {} cannot be created: {source}", path.display())]
     Create {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The path exists and is a file.
     #[error("output path {} exists and is not a folder", path.display())]
-    NotADirectory { path: PathBuf },
+    NotADirectory {
+        /// The path.
+        path: PathBuf,
+    },
+    /// A probe file cannot be written in the folder.
     #[error("output folder {} is not writable: {source}", path.display())]
     NotWritable {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
+    /// The folder holds a finished run, which is never overwritten.
     #[error("output folder {} holds a finished run ({marker} exists); nothing was overwritten. Choose another folder or remove it", path.display())]
-    Finished { path: PathBuf, marker: String },
+    Finished {
+        /// The folder.
+        path: PathBuf,
+        /// The file that marks the run finished.
+        marker: String,
+    },
+    /// Another process holds the folder's lock.
     #[error("output folder {} is in use by another capsule process (it holds {}); nothing was changed. Wait for it to end or stop it first", path.display(), LOCK_FILE)]
-    Busy { path: PathBuf },
+    Busy {
+        /// The folder.
+        path: PathBuf,
+    },
+    /// The lock file cannot be opened or locked.
     #[error("output folder {} cannot be locked ({}): {source}", path.display(), LOCK_FILE)]
     Lock {
+        /// The folder.
         path: PathBuf,
+        /// The system's error.
         #[source]
         source: std::io::Error,
     },
@@ -81,7 +105,7 @@ pub fn lock_output_dir(path: &Path) -> Result<FolderLock, OutputDirError> {
 
 /// Whether another process holds the folder's lock now (a run in progress), without waiting
 /// and without creating the lock file; `false` for a folder that was never locked.
-pub fn is_locked(path: &Path) -> bool {
+pub(crate) fn is_locked(path: &Path) -> bool {
     let Ok(file) = std::fs::OpenOptions::new()
         .write(true)
         .open(path.join(LOCK_FILE))
@@ -93,12 +117,15 @@ pub fn is_locked(path: &Path) -> bool {
 
 /// How long a busy folder lock is retried before the folder is refused (see
 /// [`lock_output_dir`]).
-pub const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
+pub(crate) const LOCK_WAIT: std::time::Duration = std::time::Duration::from_secs(2);
 
 /// Creates `path` (and its parents) and checks that files can be written in it. Refuses a
 /// folder that already contains `refuse_if_finished` (e.g. `summary.json` of a finished run),
 /// so a finished run is never overwritten; an unfinished one may be resumed into.
-pub fn ensure_output_dir(path: &Path, refuse_if_finished: &str) -> Result<(), OutputDirError> {
+pub(crate) fn ensure_output_dir(
+    path: &Path,
+    refuse_if_finished: &str,
+) -> Result<(), OutputDirError> {
     if path.exists() && !path.is_dir() {
         return Err(OutputDirError::NotADirectory {
             path: path.to_owned(),

@@ -36,6 +36,10 @@ struct Element {
     area0: Real,
 }
 
+/// An element's deformation in the common plane: the 2×2 deformation gradient F, the signed
+/// area ratio J, and the deformed plane's axes e1, e2.
+type Deformation = (Matrix2<Real>, Real, Vector3<Real>, Vector3<Real>);
+
 /// A capsule membrane: the reference mesh, the constitutive law, optional bending, the
 /// per-element history (viscoelastic laws only) and the scratch buffers of the force kernels.
 #[derive(Clone, Debug)]
@@ -109,15 +113,12 @@ impl Membrane {
         })
     }
 
+    /// The reference (stress-free) mesh the elements were laid flat from.
     pub fn reference(&self) -> &Mesh {
         &self.mesh
     }
 
-    pub fn law(&self) -> &Law {
-        &self.law
-    }
-
-    pub fn bending(&self) -> Option<&Helfrich> {
+    pub(crate) fn bending(&self) -> Option<&Helfrich> {
         self.bending.as_ref()
     }
 
@@ -127,7 +128,10 @@ impl Membrane {
     }
 
     /// Restores a checkpointed history.
-    pub fn set_history(&mut self, history: Vec<ElementHistory>) -> Result<(), MembraneError> {
+    pub(crate) fn set_history(
+        &mut self,
+        history: Vec<ElementHistory>,
+    ) -> Result<(), MembraneError> {
         if history.len() != self.history.len() {
             return Err(MembraneError::HistoryLength {
                 expected: self.history.len(),
@@ -198,7 +202,7 @@ impl Membrane {
     /// Elastic plus viscous (membrane viscosity) forces of the finite elements.
     /// `commit` advances the history.
     #[allow(non_snake_case)]
-    pub fn elastic_forces(
+    pub(crate) fn elastic_forces(
         &mut self,
         positions: &[Vector3<Real>],
         dt: Real,
@@ -296,7 +300,7 @@ impl Membrane {
         e: usize,
         t: &[u32; 3],
         positions: &[Vector3<Real>],
-    ) -> Result<(Matrix2<Real>, Real, Vector3<Real>, Vector3<Real>), MembraneError> {
+    ) -> Result<Deformation, MembraneError> {
         let el = &self.elements[e];
         let x = [
             positions[t[0] as usize],

@@ -34,12 +34,14 @@ pub fn volume(positions: &[Vector3<Real>], triangles: &[[u32; 3]]) -> Real {
 /// Volume, centroid and central second moment `M = ∫ (x − c)(x − c)ᵀ dV` of the enclosed solid.
 #[derive(Clone, Copy, Debug, PartialEq)]
 pub struct VolumeMoments {
-    pub volume: Real,
-    pub centroid: Vector3<Real>,
-    pub second_moment: Matrix3<Real>,
+    pub(crate) volume: Real,
+    pub(crate) centroid: Vector3<Real>,
+    pub(crate) second_moment: Matrix3<Real>,
 }
 
 impl VolumeMoments {
+    /// The moments of the solid enclosed by the closed, outward-oriented surface
+    /// (`positions`, `triangles`), summed over the tetrahedra its triangles span.
     pub fn of(positions: &[Vector3<Real>], triangles: &[[u32; 3]]) -> VolumeMoments {
         // Shift to a point near the body so the tetrahedron sums do not cancel large numbers.
         let o = positions.iter().sum::<Vector3<Real>>() / positions.len().max(1) as Real;

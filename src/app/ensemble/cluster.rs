@@ -122,6 +122,7 @@ impl SlurmOptions {
 pub struct Planned {
     /// Index in the stage = the array task id.
     pub index: usize,
+    /// The member's label (its varied values), as in the local executor.
     pub label: String,
     /// The run folder's name under the stage's folder.
     pub dir_name: String,
@@ -148,28 +149,30 @@ pub struct Planned {
 pub struct Stage {
     /// `members` or `twins`.
     pub name: String,
+    /// The stage's members, in task-id order.
     pub members: Vec<Planned>,
 }
 
 /// `plan.json`.
 #[derive(Clone, Debug, PartialEq, Serialize, Deserialize)]
 pub struct Plan {
-    pub version: u32,
+    pub(crate) version: u32,
     /// The sweep file it was planned from.
     pub sweep: String,
     /// Whether the sweep asks for the artificial-viscosity twins.
     pub twins: bool,
     /// The binary the tasks run.
     pub capsule: String,
-    pub options: SlurmOptions,
+    pub(crate) options: SlurmOptions,
+    /// The stages planned so far: the members, then the twins once planned.
     pub stages: Vec<Stage>,
 }
 
 const PLAN_VERSION: u32 = 1;
 /// The stage of the sweep's own members.
-pub const MEMBERS: &str = "members";
+pub(crate) const MEMBERS: &str = "members";
 /// The stage of the artificial-viscosity twins.
-pub const TWINS: &str = "twins";
+pub(crate) const TWINS: &str = "twins";
 
 fn out_err(e: impl std::fmt::Display) -> SweepError {
     SweepError::Output(e.to_string())
@@ -178,7 +181,7 @@ fn out_err(e: impl std::fmt::Display) -> SweepError {
 /// Rounds a time request up to a value schedulers and readers like: whole 5 minutes to an
 /// hour, half hours to ten hours, whole two hours beyond (so that members of nearly equal cost
 /// share one array).
-pub fn round_minutes(m: f64) -> u64 {
+pub(crate) fn round_minutes(m: f64) -> u64 {
     let m = m.max(1.0).ceil() as u64;
     let step = if m <= 60 {
         5
@@ -191,7 +194,7 @@ pub fn round_minutes(m: f64) -> u64 {
 }
 
 /// Slurm's `D-HH:MM:SS`.
-pub fn slurm_time(minutes: u64) -> String {
+pub(crate) fn slurm_time(minutes: u64) -> String {
     format!(
         "{}-{:02}:{:02}:00",
         minutes / 1440,
@@ -285,7 +288,7 @@ fn sh(s: &str) -> String {
 
 /// The job-array script of one group: its requests, then the member of each task id, then
 /// run or resume.
-pub fn sbatch_script(
+pub(crate) fn sbatch_script(
     sf: &SweepFolder,
     stage: &str,
     group: usize,
@@ -512,6 +515,7 @@ pub fn read_plan(out: &Path) -> Result<Plan, SweepError> {
 /// What a plan wrote: the plan and the submit command.
 #[derive(Debug)]
 pub struct Planning {
+    /// The plan as written to `plan.json`.
     pub plan: Plan,
     /// The script that submits the members.
     pub submit: PathBuf,
@@ -618,7 +622,7 @@ pub enum State {
 
 impl State {
     /// Finished or failed: the member will not change by itself.
-    pub fn is_done(&self) -> bool {
+    pub(crate) fn is_done(&self) -> bool {
         matches!(self, State::Finished | State::Failed(_))
     }
     fn describe(&self) -> String {
@@ -671,7 +675,9 @@ pub struct Collected {
     pub states: Vec<(String, Vec<(String, State)>)>,
     /// The report's text, when one was written.
     pub report: Option<String>,
+    /// Runs (members and twins) in the report that failed.
     pub failed: usize,
+    /// Runs (members and twins) in the report.
     pub runs: usize,
     /// Members (and twins) not in the report because they have not finished.
     pub missing: Vec<String>,

@@ -21,26 +21,35 @@ use std::path::{Path, PathBuf};
 /// One fitted time of one run.
 #[derive(Clone, Debug, Serialize)]
 pub struct Time {
+    /// The fitted time kτ (eq. 4.1 or 4.2), dimensionless.
     pub k_tau: Real,
     /// D_max (response) or D_stop (recovery).
     pub amplitude: Real,
+    /// The fit's coefficient of determination.
     pub r2: Real,
+    /// τ over the elastic time τ_e = V μ_a a / E_s.
     pub over_tau_e: Real,
+    /// τ over the bending time τ_b = V μ_a a³ / E_B; `None` without bending.
     pub over_tau_b: Option<Real>,
 }
 
 /// One run as the report sees it.
 #[derive(Clone, Debug, Serialize)]
 pub struct Row {
+    /// The run's label (its varied values).
     pub label: String,
+    /// The run folder.
     pub dir: PathBuf,
+    /// The run's resolved scene.
     #[serde(skip)]
     pub scene: Scene,
     /// `None` when the run finished; the error otherwise.
     pub failed: Option<String>,
     /// The response fit or why there is none.
     pub s: Result<Time, String>,
+    /// The recovery fit or why there is none.
     pub r: Result<Time, String>,
+    /// Wall seconds the run took, from its summary.
     pub wall_seconds: Real,
 }
 
@@ -112,12 +121,14 @@ impl Row {
 /// Response (τ_s, eq. 4.1) or recovery (τ_r, eq. 4.2).
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize)]
 pub enum Which {
+    /// The response under shear, τ_s (eq. 4.1).
     Response,
+    /// The recovery after the stop, τ_r (eq. 4.2).
     Recovery,
 }
 
 impl Which {
-    pub const BOTH: [Which; 2] = [Which::Response, Which::Recovery];
+    pub(crate) const BOTH: [Which; 2] = [Which::Response, Which::Recovery];
     fn sub(self) -> &'static str {
         match self {
             Which::Response => "s",
@@ -133,8 +144,8 @@ pub struct Ensemble {
     pub name: String,
     /// `Ca = 0.05, Eb = 0` (plot titles).
     pub short: String,
-    pub ca: Real,
-    pub eb: Real,
+    pub(crate) ca: Real,
+    pub(crate) eb: Real,
     /// Indices into the rows.
     pub rows: Vec<usize>,
     /// Eq. 4.5 fit, or why there is none.
@@ -145,20 +156,21 @@ pub struct Ensemble {
     /// η_a = μ_s/(a μ_a) = Vη, in place of the paper's η = μ_s/(a μ_c): a diagnostic of which
     /// definition makes the times bilinear.
     pub fit_s_mu_a: Result<Bilinear, String>,
+    /// The recovery's fit with η_a in place of η.
     pub fit_r_mu_a: Result<Bilinear, String>,
     /// Runs left out of a fit, and why.
     pub left_out: Vec<String>,
 }
 
 impl Ensemble {
-    pub fn fit(&self, which: Which) -> &Result<Bilinear, String> {
+    pub(crate) fn fit(&self, which: Which) -> &Result<Bilinear, String> {
         match which {
             Which::Response => &self.fit_s,
             Which::Recovery => &self.fit_r,
         }
     }
     /// The smallest V of the ensemble: the base of the artificial-viscosity comparison.
-    pub fn base_v(&self, rows: &[Row]) -> Real {
+    pub(crate) fn base_v(&self, rows: &[Row]) -> Real {
         self.rows
             .iter()
             .map(|&i| rows[i].v())
@@ -294,12 +306,12 @@ pub(crate) fn eta_star(f: &Bilinear, v_star: Real, v: Real) -> Real {
 pub struct Twin {
     /// The label of the real-η run.
     pub of: String,
-    pub which: Which,
-    pub v: Real,
-    pub eta: Real,
-    pub v_star: Real,
+    pub(crate) which: Which,
+    pub(crate) v: Real,
+    pub(crate) eta: Real,
+    pub(crate) v_star: Real,
     /// Whether V* came from the fit in η_a = Vη (`eta_a`) or in the paper's η (`eta`).
-    pub definition: &'static str,
+    pub(crate) definition: &'static str,
     /// The scene of the twin.
     #[serde(skip)]
     pub scene: Scene,
@@ -364,8 +376,8 @@ fn pm(x: Real, ci: Real) -> String {
 /// A published Table 1 row: (a, b, c) and their half-widths.
 #[derive(Clone, Copy, Debug, Serialize)]
 pub struct Published {
-    pub coef: [Real; 3],
-    pub ci95: [Real; 3],
+    pub(crate) coef: [Real; 3],
+    pub(crate) ci95: [Real; 3],
 }
 
 /// The paper's Table 1 row for (time, Ca, Eb), if it has one.
@@ -505,7 +517,7 @@ pub fn write(
     twins_section(&mut md, rows, twins, notes);
     fig5(&mut md, out, rows)?;
     fig8_fig9(&mut md, out, rows)?;
-    std::fs::write(out.join("ensemble.md"), &md).map_err(|e| e.to_string())?;
+    std::fs::write(crate::io::SweepFolder::new(out).report(), &md).map_err(|e| e.to_string())?;
     write_json(out, rows, ens, twins, notes, missing)?;
     Ok(md)
 }
@@ -739,24 +751,16 @@ fn fig6_fig7(
             .collect()
     };
     let cap = caption(&e.rows.iter().map(|&i| &rows[i]).collect::<Vec<_>>());
-    let mut p6 = Plot::new(
+    let mut p6 = equivalence_plot(
         format!(
             "Fig. 6: kτ_{s} against V and V* = V + (a/b)η (eq. 4.7), {}",
             e.short
         ),
         "V (squares), V* (triangles; twins: diamonds, crosses)",
-        format!("kτ_{s}"),
-    )
-    .caption(cap.clone())
-    .with(
-        Series::line_points("η = 0: kτ against V", squares_v)
-            .marker(Marker::Square)
-            .color(0),
-    )
-    .with(
-        Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v)
-            .marker(Marker::Triangle)
-            .color(1),
+        s,
+        cap.clone(),
+        Series::line_points("η = 0: kτ against V", squares_v),
+        Series::points(format!("V = {base}, η > 0: kτ against V*"), tri_v),
     );
     for (def, name, m, c) in [
         ("eta", "elastic twins at V* (fit in η)", Marker::Diamond, 2),
@@ -775,28 +779,36 @@ fn fig6_fig7(
     let file6 = format!("ensemble{gi}_fig6_tau_{s}.svg");
     p6.write_svg(&out.join(&file6))?;
     let file7 = format!("ensemble{gi}_fig7_tau_{s}.svg");
-    Plot::new(
+    equivalence_plot(
         format!(
             "Fig. 7: kτ_{s} against η and η* = (b/a)(V − V_0) (eq. 4.8), {}",
             e.short
         ),
         "η (squares), η* (triangles)",
-        format!("kτ_{s}"),
-    )
-    .caption(cap)
-    .with(
-        Series::line_points(format!("V = {base}: kτ against η"), squares_eta)
-            .marker(Marker::Square)
-            .color(0),
-    )
-    .with(
-        Series::points(format!("η = 0, V > {base}: kτ against η*"), tri_eta)
-            .marker(Marker::Triangle)
-            .color(1),
+        s,
+        cap,
+        Series::line_points(format!("V = {base}: kτ against η"), squares_eta),
+        Series::points(format!("η = 0, V > {base}: kτ against η*"), tri_eta),
     )
     .write_svg(&out.join(&file7))?;
     let _ = writeln!(md, "![]({file6}) ![]({file7})");
     Ok(())
+}
+
+/// The frame Figs. 6 and 7 share: kτ_s or kτ_r of the runs that vary one quantity alone
+/// (squares, joined) and of the runs moved onto its axis by eq. 4.7 or 4.8 (triangles).
+fn equivalence_plot(
+    title: String,
+    x_label: &str,
+    s: &str,
+    caption: String,
+    alone: Series,
+    moved: Series,
+) -> Plot {
+    Plot::new(title, x_label, format!("kτ_{s}"))
+        .caption(caption)
+        .with(alone.marker(Marker::Square).color(0))
+        .with(moved.marker(Marker::Triangle).color(1))
 }
 
 /// The twins table: each viscoelastic run against its elastic twin at V*.
