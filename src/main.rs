@@ -56,6 +56,10 @@ enum Cmd {
         /// a second invocation without it reuses every finished run).
         #[arg(long)]
         max_radius: Option<f64>,
+        /// `ladders` only: run nothing, report from the runs already finished and name the
+        /// others.
+        #[arg(long)]
+        finished_only: bool,
     },
     /// Runs an ensemble (the sweep file names a base scene and the keys to vary) several runs
     /// at a time, then fits and reports (paper §4: Table 1, Figs. 5-9) into the output folder.
@@ -213,7 +217,8 @@ fn main() {
             quiet,
             replot: false,
             max_radius,
-        } => report(what, &tier, out, quiet, max_radius),
+            finished_only,
+        } => report(what, &tier, out, quiet, max_radius, finished_only),
         Cmd::Report {
             what,
             out,
@@ -398,6 +403,7 @@ fn report(
     out: Option<PathBuf>,
     quiet: bool,
     max_radius: Option<f64>,
+    finished_only: bool,
 ) -> Result<(), String> {
     use capsule_lbm::app::convergence::{self, Tier};
     let tier = match tier {
@@ -463,7 +469,13 @@ fn report(
             Ok(())
         }
         Report::Ladders => {
-            let s = capsule_lbm::app::ladders::report(out, tier == Tier::Full, max_radius, quiet)?;
+            let s = capsule_lbm::app::ladders::report(
+                out,
+                tier == Tier::Full,
+                max_radius,
+                finished_only,
+                quiet,
+            )?;
             println!(
                 "{} runs; report: {}",
                 s.runs.len(),

@@ -77,38 +77,6 @@ pub(crate) fn log_log_fit(x: &[Real], y: &[Real]) -> (Real, Real) {
     fit_line(&logs).map_or((Real::NAN, Real::NAN), |(slope, y0)| (y0.exp(), slope))
 }
 
-/// Least-squares fit of φ = φ∞ + C x^p to any number of points (x > 0): for each p on a grid
-/// of 0.01 over [0.25, 4] the linear least squares in (φ∞, C), keeping the p of the smallest
-/// residual. Returns (φ∞, C, p, rms residual); `None` with fewer than four points.
-pub fn power_law_fit(x: &[Real], phi: &[Real]) -> Option<(Real, Real, Real, Real)> {
-    let n = x.len();
-    if n < 4 || phi.len() != n {
-        return None;
-    }
-    let mut best: Option<(Real, Real, Real, Real)> = None;
-    for k in 25..=400 {
-        let p = k as Real / 100.0;
-        let z: Vec<Real> = x.iter().map(|v| v.powf(p)).collect();
-        let nz = n as Real;
-        let (mz, mp) = (z.iter().sum::<Real>() / nz, phi.iter().sum::<Real>() / nz);
-        let szz: Real = z.iter().map(|v| (v - mz).powi(2)).sum();
-        let szp: Real = z.iter().zip(phi).map(|(a, b)| (a - mz) * (b - mp)).sum();
-        let c = szp / szz;
-        let lim = mp - c * mz;
-        let rms = (z
-            .iter()
-            .zip(phi)
-            .map(|(a, b)| (lim + c * a - b).powi(2))
-            .sum::<Real>()
-            / nz)
-            .sqrt();
-        if best.is_none_or(|b| rms < b.3) {
-            best = Some((lim, c, p, rms));
-        }
-    }
-    best
-}
-
 /// Least-squares slope of log(err) against log(h): the observed order of convergence.
 pub fn observed_order(h: &[Real], err: &[Real]) -> Real {
     log_log_fit(h, err).1
@@ -211,13 +179,5 @@ mod tests {
         assert!((g.asymptotic_ratio - phi[2] / phi[1]).abs() < 1e-9);
         // Oscillating values are flagged.
         assert!(gci(h, [0.30, 0.31, 0.305]).is_none_or(|g| g.oscillatory));
-    }
-    #[test]
-    fn power_law_fit_of_an_exact_law() {
-        let x = [0.5, 0.4, 0.3, 0.25, 0.2];
-        let phi = x.map(|v: Real| 0.63 + 0.4 * v.powf(1.2));
-        let (lim, c, p, rms) = power_law_fit(&x, &phi).unwrap();
-        assert!((p - 1.2).abs() < 1e-9 && (lim - 0.63).abs() < 1e-9 && (c - 0.4).abs() < 1e-9);
-        assert!(rms < 1e-12);
     }
 }

@@ -18,7 +18,7 @@
 //! tabulated (−Δt / Δln D): a single exponential has them equal, and where they differ the
 //! resolution dependence of kτ_r can be placed in time.
 
-use crate::analysis::convergence::{gci, power_law_fit, richardson, Gci};
+use crate::analysis::convergence::{fit_line, gci, richardson, Gci};
 use crate::app::bias;
 use crate::app::ensemble::{self, Member, Status};
 use crate::io::{timeseries, RunFolder};
@@ -222,19 +222,29 @@ pub struct Ladder {
     pub gci_coarser: Option<Gci>,
 }
 
-/// φ = φ∞ + C (w/a)^p fitted over the elastic Ca = 0.05 runs of one kernel or of both, w the
-/// kernel's support in lattice spacings (4 for the cosine kernel, 3 for Roma's).
+/// φ = φ∞ + C (w/a)^p at a fixed order p, least squares over the elastic Ca = 0.05 runs of one
+/// kernel or of both with w/a ≤ [`WIDTH_RANGE`], w the kernel's support in lattice spacings
+/// (4 for the cosine kernel, 3 for Roma's).
 #[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct WidthFit {
     /// `D at the stop`, `k tau_s`, `k tau_r`.
     pub quantity: String,
     /// `cosine`, `roma3` or `both`.
     pub kernels: String,
+    /// The order assumed.
+    pub order: Real,
     /// Number of runs fitted.
     pub n: usize,
-    /// (φ∞, C, p, rms residual), see [`power_law_fit`].
-    pub fit: Option<(Real, Real, Real, Real)>,
+    /// φ∞.
+    pub limit: Option<Real>,
+    /// C.
+    pub slope: Option<Real>,
+    /// Root-mean-square residual of the fit.
+    pub rms: Option<Real>,
 }
+
+/// The largest w/a fitted: below a = 5 (cosine) the ladders are not monotone (pre-asymptotic).
+pub const WIDTH_RANGE: Real = 0.8;
 
 /// The support of a kernel in lattice spacings.
 fn support(kernel: &str) -> Real {
@@ -256,6 +266,9 @@ pub struct Study {
     pub ladders: Vec<Ladder>,
     /// The kernel-width fits.
     pub kernel_width: Vec<WidthFit>,
+    /// Runs of the plan not finished when the report was built (`--finished-only`).
+    #[serde(default)]
+    pub missing: Vec<String>,
 }
 
 /// −Δt / Δln D between `t1` and `t2` after the stop of the shear.
@@ -322,11 +335,13 @@ fn ladder(case: &str, quantity: &str, values: Vec<(Real, Real)>) -> Ladder {
 
 /// Runs (or reuses) the study's runs in `out/runs` and writes `ladders.md` and
 /// `ladders.json`. `max_radius` leaves out the larger radii (a first pass of a long study;
-/// a second invocation without it reuses every finished run).
+/// a second invocation without it reuses every finished run). With `finished_only` nothing is
+/// run: the report is built from the runs already finished and names the others as missing.
 pub fn report(
     out: &Path,
     full: bool,
     max_radius: Option<Real>,
+    finished_only: bool,
     quiet: bool,
 ) -> Result<Study, String> {
     let level = if full { 3 } else { 2 };
@@ -336,11 +351,21 @@ pub fn report(
             c.radii.retain(|&a| a <= max);
         }
     }
-    let ms = members(&cs, level)?;
+    let mut ms = members(&cs, level)?;
+    let dir = ensemble::runs_dir(out);
+    let mut missing = Vec::new();
+    if finished_only {
+        ms.retain(|(_, m)| {
+            let done = RunFolder::new(dir.join(&m.dir_name)).is_finished();
+            if !done {
+                missing.push(m.label.clone());
+            }
+            done
+        });
+    }
     let jobs = std::thread::available_parallelism()
         .map_or(1, |n| n.get())
         .min(2);
-    let dir = ensemble::runs_dir(out);
     let plain: Vec<Member> = ms.iter().map(|(_, m)| m.clone()).collect();
     let status = ensemble::run_members(&plain, &dir, jobs, 1, quiet).map_err(|e| e.to_string())?;
     let mut runs = Vec::new();
@@ -350,7 +375,8 @@ pub fn report(
         }
         runs.push(read(&cs[*i], m, &dir)?);
     }
-    let study = analyse(if full { "full" } else { "quick" }, &cs, runs);
+    let mut study = analyse(if full { "full" } else { "quick" }, &cs, runs);
+    study.missing = missing;
     write(out, &study)?;
     Ok(study)
 }
@@ -388,22 +414,34 @@ fn analyse(tier: &str, cs: &[Case], runs: Vec<LadderRun>) -> Study {
             "elastic Ca=0.05 roma3" => Some((r, support("roma3"))),
             _ => None,
         })
-        .filter(|(r, w)| w / r.radius <= 1.0)
+        .filter(|(r, w)| w / r.radius <= WIDTH_RANGE + 1e-12)
         .collect();
     for (q, get) in &QUANTITIES[..4] {
-        for kernels in ["cosine", "roma3", "both"] {
-            let pts: Vec<(Real, Real)> = elastic
-                .iter()
-                .filter(|(_, w)| kernels == "both" || *w == support(kernels))
-                .filter_map(|(r, w)| get(r).map(|v| (w / r.radius, v)))
-                .collect();
-            let (x, y): (Vec<Real>, Vec<Real>) = pts.iter().copied().unzip();
-            kernel_width.push(WidthFit {
-                quantity: q.to_string(),
-                kernels: kernels.to_string(),
-                n: x.len(),
-                fit: power_law_fit(&x, &y),
-            });
+        for order in [1.0, 1.5, 2.0] {
+            for kernels in ["cosine", "roma3", "both"] {
+                let pts: Vec<(Real, Real)> = elastic
+                    .iter()
+                    .filter(|(_, w)| kernels == "both" || *w == support(kernels))
+                    .filter_map(|(r, w)| get(r).map(|v| ((w / r.radius).powf(order), v)))
+                    .collect();
+                let line = if pts.len() >= 3 { fit_line(&pts) } else { None };
+                let rms = line.map(|(c, l)| {
+                    (pts.iter()
+                        .map(|(x, y)| (l + c * x - y).powi(2))
+                        .sum::<Real>()
+                        / pts.len() as Real)
+                        .sqrt()
+                });
+                kernel_width.push(WidthFit {
+                    quantity: q.to_string(),
+                    kernels: kernels.to_string(),
+                    order,
+                    n: pts.len(),
+                    limit: line.map(|x| x.1),
+                    slope: line.map(|x| x.0),
+                    rms,
+                });
+            }
         }
     }
     Study {
@@ -411,6 +449,7 @@ fn analyse(tier: &str, cs: &[Case], runs: Vec<LadderRun>) -> Study {
         runs,
         ladders,
         kernel_width,
+        missing: Vec::new(),
     }
 }
 
@@ -433,6 +472,13 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
         "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), mesh level fixed over each ladder; the radius a refines the lattice only. Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
         crate::ibm::hydrodynamic::COSINE_OFFSET
     );
+    if !s.missing.is_empty() {
+        let _ = writeln!(
+            md,
+            "**Incomplete**: built from the finished runs only; not finished: {}.\n",
+            s.missing.join("; ")
+        );
+    }
     let mut case = "";
     for l in &s.ladders {
         if l.case != case {
@@ -513,22 +559,19 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     }
     let _ = writeln!(
         md,
-        "\nThe same runs fitted as φ = φ∞ + C (w/a)^p in the kernel's support over the radius (w = 4 cosine, 3 roma3; runs with w/a ≤ 1), each kernel alone and both together: if one curve in w/a carries both kernels, the joint fit's residual stays at the single fits' and its φ∞ between theirs.\n\n| quantity | kernels | runs | φ∞ | C | p | rms residual |\n|---|---|---|---|---|---|---|"
+        "\nThe same runs fitted as φ = φ∞ + C (w/a)^p at fixed orders p = 1, 1.5, 2 in the kernel's support over the radius (w = 4 cosine, 3 roma3; runs with w/a ≤ {WIDTH_RANGE}), each kernel alone and both together. Where one curve in w/a carries both kernels, the joint fit's residual stays at the single fits'; where the kernels agree on φ∞ at every order, the limit is the same physics and its spread over p is the uncertainty that the order leaves.\n\n| quantity | p | kernels | runs | φ∞ | C | rms residual |\n|---|---|---|---|---|---|---|"
     );
     for f in &s.kernel_width {
-        let (l, c, p, r) = match f.fit {
-            Some((l, c, p, r)) => (
-                format!("{l:.4}"),
-                format!("{c:.4}"),
-                format!("{p:.2}"),
-                format!("{r:.1e}"),
-            ),
-            None => ("–".into(), "–".into(), "–".into(), "–".into()),
-        };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {l} | {c} | {p} | {r} |",
-            f.quantity, f.kernels, f.n
+            "| {} | {} | {} | {} | {} | {} | {} |",
+            f.quantity,
+            f.order,
+            f.kernels,
+            f.n,
+            opt(f.limit, 4),
+            opt(f.slope, 4),
+            f.rms.map_or("–".into(), |r| format!("{r:.1e}"))
         );
     }
     let _ = writeln!(
