@@ -7,6 +7,7 @@ mod capsule_bending;
 mod capsule_common;
 mod capsule_convergence;
 mod capsule_elastic;
+mod capsule_ladders;
 mod capsule_observer;
 mod capsule_protocol;
 mod capsule_restart;

@@ -50,13 +50,16 @@ pub struct BiasRun {
     pub(crate) kernel: String,
     pub(crate) size_radii: [Real; 3],
     pub(crate) kt_stop: Real,
-    pub(crate) d_stop: Real,
-    pub(crate) theta_stop: Real,
+    /// D_xy at the stop of the shear.
+    pub d_stop: Real,
+    /// Inclination θ (rad) at the stop of the shear.
+    pub theta_stop: Real,
     /// The strain at which the run is compared with R&P 1998 (their last point, or the stop).
     pub kt_ref: Option<Real>,
-    /// This run's D at `kt_ref`, and R&P's.
-    pub(crate) d_at_ref: Option<Real>,
-    pub(crate) d_ref: Option<Real>,
+    /// This run's D at `kt_ref`.
+    pub d_at_ref: Option<Real>,
+    /// R&P's D at `kt_ref`.
+    pub d_ref: Option<Real>,
     /// The same against Pozrikidis 1995 (short records: its last strain, kt ≤ 2).
     #[serde(default)]
     pub(crate) kt_p95: Option<Real>,
@@ -64,9 +67,12 @@ pub struct BiasRun {
     pub(crate) d_at_p95: Option<Real>,
     #[serde(default)]
     pub(crate) d_p95: Option<Real>,
-    pub(crate) k_tau_s: Option<Real>,
-    pub(crate) k_tau_r: Option<Real>,
-    pub(crate) cell_updates: Real,
+    /// Fitted response time kτ_s (eq. 4.1).
+    pub k_tau_s: Option<Real>,
+    /// Fitted recovery time kτ_r (eq. 4.2).
+    pub k_tau_r: Option<Real>,
+    /// Lattice cell updates of the run.
+    pub cell_updates: Real,
     pub(crate) wall_seconds: Real,
 }
 

@@ -37,3 +37,19 @@ pub fn membrane_radius(a: Real, kernel: &str, correction: &str) -> Option<Real> 
         _ => None,
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn each_kernel_has_its_own_offset_and_unknown_names_are_refused() {
+        // The measured offsets (reports/hydrodynamic_radius/): the 3-point kernel's sphere is
+        // hydrodynamically larger by less than the 4-point kernels'.
+        assert_eq!(membrane_radius(8.0, "cosine", "hydrodynamic"), Some(8.0 - 0.492));
+        assert_eq!(membrane_radius(8.0, "roma3", "hydrodynamic"), Some(8.0 - 0.390));
+        assert_eq!(membrane_radius(8.0, "roma3", "none"), Some(8.0));
+        assert_eq!(membrane_radius(8.0, "hat2", "hydrodynamic"), None);
+        assert_eq!(membrane_radius(8.0, "cosine", "stresslet"), None);
+    }
+}
