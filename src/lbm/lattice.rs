@@ -307,6 +307,9 @@ impl Lattice {
         }
     }
 
+    /// The rows of the box (size[0] nodes each) are independent: each is formed by one task
+    /// into its own slots with the same arithmetic, so the result does not depend on the
+    /// number of threads.
     fn velocity_box_in<T: Stored>(
         &self,
         f: &[T],
@@ -315,56 +318,65 @@ impl Lattice {
         mask: Option<&[bool]>,
         u: [&mut [Real]; 3],
     ) {
+        use rayon::prelude::*;
         let d = self.params.dims;
         let [ux, uy, uz] = u;
-        let wrap = |v: i64, n: usize| v.rem_euclid(n as i64) as usize;
-        let mut o = 0;
-        for k in 0..size[2] {
-            let z = wrap(origin[2] + k as i64, d.nz);
-            for j in 0..size[1] {
-                let yy = origin[1] + j as i64;
-                let y = match self.params.boundary {
-                    Boundary::Periodic => Some(wrap(yy, d.ny)),
-                    Boundary::Walls { .. } => (0..d.ny as i64).contains(&yy).then_some(yy as usize),
-                };
-                let Some(y) = y else {
-                    for _ in 0..size[0] {
-                        (ux[o], uy[o], uz[o]) = (0.0, 0.0, 0.0);
-                        o += 1;
-                    }
-                    continue;
-                };
-                let rs = self.row_sources(y, z);
-                let row = d.cell(0, y, z);
-                // The row wraps by comparison, not division.
-                let mut x = wrap(origin[0], d.nx);
-                for i in 0..size[0] {
-                    if i > 0 {
-                        x += 1;
-                        if x == d.nx {
-                            x = 0;
-                        }
-                    }
-                    if mask.is_some_and(|m| !m[o]) {
-                        (ux[o], uy[o], uz[o]) = (0.0, 0.0, 0.0);
-                        o += 1;
-                        continue;
-                    }
-                    let c = row + x;
-                    let g = self.pre_in(f, &rs, x, c);
-                    let (rho, jm) = mrt::density_momentum(&g);
-                    let fc = match &self.force {
-                        Some(fo) => [fo[0][c], fo[1][c], fo[2][c]],
-                        None => [0.0; 3],
-                    };
-                    let inv = 1.0 / rho;
-                    ux[o] = (jm[0] + 0.5 * fc[0]) * inv;
-                    uy[o] = (jm[1] + 0.5 * fc[1]) * inv;
-                    uz[o] = (jm[2] + 0.5 * fc[2]) * inv;
-                    o += 1;
-                }
-            }
+        let n = size[0] * size[1] * size[2];
+        assert!(ux.len() == n && uy.len() == n && uz.len() == n);
+        if n == 0 {
+            return;
         }
+        let wrap = |v: i64, n: usize| v.rem_euclid(n as i64) as usize;
+        let x0 = wrap(origin[0], d.nx);
+        let row_of = |r: usize, ux: &mut [Real], uy: &mut [Real], uz: &mut [Real]| {
+            let (j, k) = (r % size[1], r / size[1]);
+            let z = wrap(origin[2] + k as i64, d.nz);
+            let yy = origin[1] + j as i64;
+            let y = match self.params.boundary {
+                Boundary::Periodic => Some(wrap(yy, d.ny)),
+                Boundary::Walls { .. } => (0..d.ny as i64).contains(&yy).then_some(yy as usize),
+            };
+            let Some(y) = y else {
+                ux.fill(0.0);
+                uy.fill(0.0);
+                uz.fill(0.0);
+                return;
+            };
+            let m = mask.map(|m| &m[r * size[0]..(r + 1) * size[0]]);
+            let rs = self.row_sources(y, z);
+            let row = d.cell(0, y, z);
+            // The row wraps by comparison, not division.
+            let mut x = x0;
+            for i in 0..size[0] {
+                if i > 0 {
+                    x += 1;
+                    if x == d.nx {
+                        x = 0;
+                    }
+                }
+                if m.is_some_and(|m| !m[i]) {
+                    (ux[i], uy[i], uz[i]) = (0.0, 0.0, 0.0);
+                    continue;
+                }
+                let c = row + x;
+                let g = self.pre_in(f, &rs, x, c);
+                let (rho, jm) = mrt::density_momentum(&g);
+                let fc = match &self.force {
+                    Some(fo) => [fo[0][c], fo[1][c], fo[2][c]],
+                    None => [0.0; 3],
+                };
+                let inv = 1.0 / rho;
+                ux[i] = (jm[0] + 0.5 * fc[0]) * inv;
+                uy[i] = (jm[1] + 0.5 * fc[1]) * inv;
+                uz[i] = (jm[2] + 0.5 * fc[2]) * inv;
+            }
+        };
+        ux.par_chunks_mut(size[0])
+            .zip(uy.par_chunks_mut(size[0]))
+            .zip(uz.par_chunks_mut(size[0]))
+            .enumerate()
+            .with_min_len(4)
+            .for_each(|(r, ((ux, uy), uz))| row_of(r, ux, uy, uz));
     }
 
     /// Changes the wall velocities (starting or stopping the shear); validated like
