@@ -15,7 +15,7 @@
 //! 1–5 scales with the capsule, not with the lattice. Interpolation uses u = (j + F/2)/ρ with
 //! the force spread in the previous step.
 
-use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4};
+use crate::ibm::{self, Cosine4, Grid, Peskin4};
 use crate::lbm::{rate_of_viscosity, Lattice};
 use crate::membrane::{Membrane, MembraneError, Mesh};
 use crate::viscosity::{BandTracker, ViscosityField, BAND};
@@ -111,6 +111,30 @@ impl Window {
                     if x == dims[0] {
                         x = 0;
                     }
+                }
+            }
+        }
+    }
+
+    /// [`Window::for_each`] restricted to lattice plane `z`: `f(local index, cell within the
+    /// plane)` for the box's nodes in that plane (none when the box misses it), x fastest.
+    pub fn for_each_in_plane(&self, dims: [usize; 3], z: usize, mut f: impl FnMut(usize, usize)) {
+        let o = self.origin[2].rem_euclid(dims[2] as i64) as usize;
+        let k = (z + dims[2] - o) % dims[2];
+        if k >= self.size[2] {
+            return;
+        }
+        let mut l = k * self.size[0] * self.size[1];
+        for j in 0..self.size[1] {
+            let y = (self.origin[1] + j as i64).rem_euclid(dims[1] as i64) as usize;
+            let row = dims[0] * y;
+            let mut x = self.origin[0].rem_euclid(dims[0] as i64) as usize;
+            for _ in 0..self.size[0] {
+                f(l, row + x);
+                l += 1;
+                x += 1;
+                if x == dims[0] {
+                    x = 0;
                 }
             }
         }
@@ -215,6 +239,12 @@ pub struct Coupling {
     /// Where the lattice's force field is non-zero (the box of the last spreading).
     force_window: Option<Window>,
     visc: Option<ViscosityCoupling>,
+    /// The kernel stencils of the last spreading, with the positions and box they were
+    /// computed for: the next interpolation is at the same positions (nothing moves the nodes
+    /// between eq. 2.8 of one step and eq. 2.6 of the next), so it reuses them when the
+    /// positions are the same bit for bit.
+    stencils: ibm::Stencils,
+    stencil_key: Option<(Window, Vec<Vector3<Real>>)>,
 }
 
 impl Coupling {
@@ -236,6 +266,8 @@ impl Coupling {
             support: Vec::new(),
             f_box: Default::default(),
             force_window: None,
+            stencils: ibm::Stencils::default(),
+            stencil_key: None,
             visc: viscosity.map(|(mu_c, mu_a)| ViscosityCoupling {
                 mu_c,
                 mu_a,
@@ -266,17 +298,63 @@ impl Coupling {
         lattice: &mut Lattice,
         capsule: &mut Capsule,
     ) -> Result<(), CouplingError> {
+        self.couple(lattice, capsule)?;
+        lattice.step();
+        Ok(())
+    }
+
+    /// Steps 1–5 of a coupled step: everything but the lattice step.
+    pub fn couple(
+        &mut self,
+        lattice: &mut Lattice,
+        capsule: &mut Capsule,
+    ) -> Result<(), CouplingError> {
         self.interpolate(lattice, capsule)?;
-        for (x, u) in capsule.positions.iter_mut().zip(&capsule.velocities) {
-            *x += u; // eq. 2.7 with dt = 1
-        }
+        self.move_nodes(capsule);
         capsule
             .membrane
             .forces(&capsule.positions, 1.0, &mut capsule.forces)?;
         self.spread(lattice, capsule)?;
-        self.viscosity(lattice, &capsule.positions)?;
-        lattice.step();
-        Ok(())
+        self.viscosity(lattice, &capsule.positions)
+    }
+
+    /// Eq. 2.7 with dt = 1: x += u.
+    pub fn move_nodes(&self, capsule: &mut Capsule) {
+        for (x, u) in capsule.positions.iter_mut().zip(&capsule.velocities) {
+            *x += u;
+        }
+    }
+
+    /// The kernel stencils of the nodes at `positions` on box `w`: kept from the last call
+    /// when the box and the positions are the same bit for bit, computed otherwise.
+    fn stencils_at(&mut self, w: &Window, positions: &[Vector3<Real>]) {
+        let same = |(kw, kp): &(Window, Vec<Vector3<Real>>)| {
+            kw == w
+                && kp.len() == positions.len()
+                && kp
+                    .iter()
+                    .zip(positions)
+                    .all(|(a, b)| (0..3).all(|d| a[d].to_bits() == b[d].to_bits()))
+        };
+        if self.stencil_key.as_ref().is_some_and(same) {
+            return;
+        }
+        let o = w.origin_vec();
+        for (l, x) in self.local.iter_mut().zip(positions) {
+            *l = x - o;
+        }
+        let g = w.grid();
+        match self.kernel {
+            KernelChoice::Cosine => self.stencils.compute::<Cosine4>(&g, &self.local),
+            KernelChoice::Peskin4 => self.stencils.compute::<Peskin4>(&g, &self.local),
+        }
+        match &mut self.stencil_key {
+            Some((kw, kp)) if kp.len() == positions.len() => {
+                *kw = *w;
+                kp.copy_from_slice(positions);
+            }
+            key => *key = Some((*w, positions.to_vec())),
+        }
     }
 
     /// Eq. 2.6 on the box around the membrane.
@@ -289,79 +367,62 @@ impl Coupling {
         for c in self.u_box.iter_mut() {
             c.resize(w.len(), 0.0);
         }
-        let o = w.origin_vec();
-        for (l, x) in self.local.iter_mut().zip(&capsule.positions) {
-            *l = x - o;
-        }
-        let g = w.grid();
+        self.stencils_at(&w, &capsule.positions);
         // The velocity is formed only where the kernel reads it.
         self.support.clear();
         self.support.resize(w.len(), false);
-        match self.kernel {
-            KernelChoice::Cosine => {
-                ibm::mark_support::<Cosine4>(&g, &self.local, &mut self.support)
-            }
-            KernelChoice::Peskin4 => {
-                ibm::mark_support::<Peskin4>(&g, &self.local, &mut self.support)
-            }
-        }
+        self.stencils.mark_support(&mut self.support);
         {
             let [ux, uy, uz] = &mut self.u_box;
             lattice.velocity_box_masked(w.origin, w.size, &self.support, [ux, uy, uz]);
         }
         let u = [&self.u_box[0][..], &self.u_box[1][..], &self.u_box[2][..]];
-        match self.kernel {
-            KernelChoice::Cosine => {
-                ibm::interpolate::<Cosine4>(&g, u, &self.local, &mut capsule.velocities)
-            }
-            KernelChoice::Peskin4 => {
-                ibm::interpolate::<Peskin4>(&g, u, &self.local, &mut capsule.velocities)
-            }
-        }
+        self.stencils.interpolate(u, &mut capsule.velocities);
         Ok(())
     }
 
     /// Eq. 2.8: clears the previous box of the lattice force field and spreads the nodal forces
-    /// into the new one.
+    /// into the new one. The lattice's z-planes are independent: each task clears and fills
+    /// its own, so the field does not depend on the number of threads.
     pub fn spread(
         &mut self,
         lattice: &mut Lattice,
         capsule: &Capsule,
     ) -> Result<(), CouplingError> {
+        use rayon::prelude::*;
         let w = Window::around(&capsule.positions, IB_MARGIN, self.dims)?;
         let dims = self.dims;
-        let field = lattice.force_mut();
-        if let Some(old) = self.force_window {
-            old.for_each(dims, |_, c| {
-                for f in field.iter_mut() {
-                    f[c] = 0.0;
-                }
-            });
-        }
         for c in self.f_box.iter_mut() {
-            c.clear();
             c.resize(w.len(), 0.0);
         }
-        let o = w.origin_vec();
-        for (l, x) in self.local.iter_mut().zip(&capsule.positions) {
-            *l = x - o;
-        }
-        let g = w.grid();
-        let [fx, fy, fz] = &mut self.f_box;
-        match self.kernel {
-            KernelChoice::Cosine => {
-                spread_with::<Cosine4>(&g, &self.local, &capsule.forces, [fx, fy, fz])
-            }
-            KernelChoice::Peskin4 => {
-                spread_with::<Peskin4>(&g, &self.local, &capsule.forces, [fx, fy, fz])
-            }
+        self.stencils_at(&w, &capsule.positions);
+        {
+            let [fx, fy, fz] = &mut self.f_box;
+            self.stencils.spread_zeroed(&capsule.forces, [fx, fy, fz]);
         }
         let fb = &self.f_box;
-        w.for_each(dims, |l, c| {
-            for d in 0..3 {
-                field[d][c] += fb[d][l];
-            }
-        });
+        let old = self.force_window;
+        let plane = dims[0] * dims[1];
+        let [gx, gy, gz] = lattice.force_mut();
+        gx.par_chunks_mut(plane)
+            .zip(gy.par_chunks_mut(plane))
+            .zip(gz.par_chunks_mut(plane))
+            .enumerate()
+            .for_each(|(z, ((gx, gy), gz))| {
+                let mut field = [gx, gy, gz];
+                if let Some(old) = old {
+                    old.for_each_in_plane(dims, z, |_, c| {
+                        for f in field.iter_mut() {
+                            f[c] = 0.0;
+                        }
+                    });
+                }
+                w.for_each_in_plane(dims, z, |l, c| {
+                    for d in 0..3 {
+                        field[d][c] += fb[d][l];
+                    }
+                });
+            });
         lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));
         self.force_window = Some(w);
         Ok(())
@@ -497,14 +558,4 @@ impl Coupling {
         }
         self.force_window = w;
     }
-}
-
-fn spread_with<K: DeltaKernel>(
-    g: &Grid,
-    points: &[Vector3<Real>],
-    forces: &[Vector3<Real>],
-    f: [&mut Vec<Real>; 3],
-) {
-    let [fx, fy, fz] = f;
-    ibm::spread::<K>(g, points, forces, [&mut fx[..], &mut fy[..], &mut fz[..]]);
 }

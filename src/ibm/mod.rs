@@ -220,6 +220,190 @@ pub fn spread<K: DeltaKernel>(
     }
 }
 
+/// The kernel stencils of a set of points, computed once and used by several operators: the
+/// node indices on each axis (`u32::MAX` for a dropped node) and the 1-D weights
+/// φ(x − i) of each, `3 · support` of each per point (x, y, z axis in turn).
+///
+/// [`Stencils::interpolate`] and [`Stencils::spread`] perform exactly the additions and
+/// products of [`interpolate`] and [`spread`] in the same order, so the results are the same
+/// bit for bit; they run on all threads and their results do not depend on the number of
+/// threads (interpolation writes each point's own slot; spreading gives each task a slab of
+/// z-planes, in which it adds the contributions of every point in the points' order).
+#[derive(Clone, Debug, Default)]
+pub struct Stencils {
+    support: usize,
+    grid: Option<Grid>,
+    idx: Vec<u32>,
+    w: Vec<Real>,
+}
+
+impl Stencils {
+    /// The stencils of kernel `K` of every point on `grid` (on all threads; each point's
+    /// entries are its own). Reuses the memory of `self`.
+    pub fn compute<K: DeltaKernel>(&mut self, grid: &Grid, points: &[Vector3<Real>]) {
+        use rayon::prelude::*;
+        assert!(K::SUPPORT <= MAX_SUPPORT);
+        assert!(
+            grid.len() <= u32::MAX as usize,
+            "grid too large for u32 node indices"
+        );
+        let s = K::SUPPORT;
+        self.support = s;
+        self.grid = Some(*grid);
+        self.idx.resize(points.len() * 3 * s, u32::MAX);
+        self.w.resize(points.len() * 3 * s, 0.0);
+        self.idx
+            .par_chunks_mut(3 * s)
+            .zip(self.w.par_chunks_mut(3 * s))
+            .zip(points.par_iter())
+            .with_min_len(64)
+            .for_each(|((idx, w), x)| {
+                for a in 0..3 {
+                    let st = stencil::<K>(grid, a, x[a]);
+                    for m in 0..s {
+                        idx[a * s + m] = if st.idx[m] == usize::MAX {
+                            u32::MAX
+                        } else {
+                            st.idx[m] as u32
+                        };
+                        w[a * s + m] = st.w[m];
+                    }
+                }
+            });
+    }
+
+    /// Number of points.
+    pub fn len(&self) -> usize {
+        if self.support == 0 {
+            0
+        } else {
+            self.idx.len() / (3 * self.support)
+        }
+    }
+
+    pub fn is_empty(&self) -> bool {
+        self.len() == 0
+    }
+
+    /// The grid the stencils were computed on.
+    pub fn grid(&self) -> Option<&Grid> {
+        self.grid.as_ref()
+    }
+
+    /// Marks in `mask` every node in the support of some point (what [`mark_support`] marks).
+    pub fn mark_support(&self, mask: &mut [bool]) {
+        let g = self.grid.expect("stencils computed");
+        assert_eq!(mask.len(), g.len());
+        let s = self.support;
+        for p in self.idx.chunks_exact(3 * s) {
+            let (ix, iy, iz) = (&p[..s], &p[s..2 * s], &p[2 * s..]);
+            for &k in iz.iter().filter(|k| **k != u32::MAX) {
+                for &j in iy.iter().filter(|j| **j != u32::MAX) {
+                    let row = g.index(0, j as usize, k as usize);
+                    for &i in ix.iter().filter(|i| **i != u32::MAX) {
+                        mask[row + i as usize] = true;
+                    }
+                }
+            }
+        }
+    }
+
+    /// Calls `f(node_index, weight)` for the nodes of point `p` whose z index lies in
+    /// `planes`, in the order of [`for_each_weight`], with the same weights.
+    #[inline(always)]
+    fn for_each_weight(
+        &self,
+        g: &Grid,
+        p: usize,
+        planes: std::ops::Range<usize>,
+        mut f: impl FnMut(usize, Real),
+    ) {
+        let s = self.support;
+        let idx = &self.idx[p * 3 * s..(p + 1) * 3 * s];
+        let w = &self.w[p * 3 * s..(p + 1) * 3 * s];
+        for c in 0..s {
+            let k = idx[2 * s + c];
+            if k == u32::MAX || !planes.contains(&(k as usize)) {
+                continue;
+            }
+            for b in 0..s {
+                let j = idx[s + b];
+                if j == u32::MAX {
+                    continue;
+                }
+                let wyz = w[s + b] * w[2 * s + c];
+                let row = g.index(0, j as usize, k as usize);
+                for a in 0..s {
+                    let i = idx[a];
+                    if i != u32::MAX {
+                        f(row + i as usize, w[a] * wyz);
+                    }
+                }
+            }
+        }
+    }
+
+    /// [`interpolate`] with these stencils: `out[c] = U(X_c)`, on all threads.
+    pub fn interpolate(&self, u: [&[Real]; 3], out: &mut [Vector3<Real>]) {
+        use rayon::prelude::*;
+        let g = self.grid.expect("stencils computed");
+        assert_eq!(out.len(), self.len());
+        for c in u {
+            assert_eq!(c.len(), g.len(), "field length must match the grid");
+        }
+        out.par_iter_mut()
+            .enumerate()
+            .with_min_len(64)
+            .for_each(|(p, o)| {
+                let mut acc = Vector3::zeros();
+                self.for_each_weight(&g, p, 0..g.nz, |n, w| {
+                    acc.x += w * u[0][n];
+                    acc.y += w * u[1][n];
+                    acc.z += w * u[2][n];
+                });
+                *o = acc;
+            });
+    }
+
+    /// [`spread`] with these stencils, into fields that it first sets to zero: each task
+    /// takes a slab of z-planes, clears it and adds the contributions of every point to its
+    /// nodes in the points' order, so every node receives the same additions in the same
+    /// order as in [`spread`] on zeroed fields, for any number of threads.
+    pub fn spread_zeroed(&self, forces: &[Vector3<Real>], f: [&mut [Real]; 3]) {
+        use rayon::prelude::*;
+        let g = self.grid.expect("stencils computed");
+        assert_eq!(forces.len(), self.len());
+        let [fx, fy, fz] = f;
+        assert!(fx.len() == g.len() && fy.len() == g.len() && fz.len() == g.len());
+        let plane = g.nx * g.ny;
+        if plane == 0 || g.nz == 0 {
+            return;
+        }
+        // Slabs of a few planes: the result does not depend on the slab size.
+        let per = g.nz.div_ceil(4 * rayon::current_num_threads()).max(1);
+        fx.par_chunks_mut(per * plane)
+            .zip(fy.par_chunks_mut(per * plane))
+            .zip(fz.par_chunks_mut(per * plane))
+            .enumerate()
+            .for_each(|(t, ((fx, fy), fz))| {
+                fx.fill(0.0);
+                fy.fill(0.0);
+                fz.fill(0.0);
+                let k0 = t * per;
+                let planes = k0..(k0 + per).min(g.nz);
+                let off = k0 * plane;
+                for (p, q) in forces.iter().enumerate() {
+                    self.for_each_weight(&g, p, planes.clone(), |n, w| {
+                        let n = n - off;
+                        fx[n] += w * q.x;
+                        fy[n] += w * q.y;
+                        fz[n] += w * q.z;
+                    });
+                }
+            });
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -250,6 +434,92 @@ mod tests {
             });
             assert!((s - 1.0).abs() < 1e-14, "x = {x}: sum {s}");
             assert!(m.abs() < 1e-14, "x = {x}: first moment {m}");
+        }
+    }
+
+    /// The cached stencils give the serial operators' results bit for bit, on a box grid
+    /// and on a periodic one (where stencils wrap), on one thread and on three.
+    #[test]
+    fn stencils_equal_the_serial_operators_bitwise() {
+        let grids = [
+            Grid::new(13, 11, 9, [false; 3]),
+            Grid::new(7, 9, 5, [true, false, true]),
+        ];
+        for g in grids {
+            let n = 300;
+            let pts: Vec<Vector3<Real>> = (0..n)
+                .map(|i| {
+                    let t = i as Real;
+                    Vector3::new(
+                        (0.37 * t).rem_euclid(g.nx as Real - 1.0),
+                        (0.61 * t + 0.2).rem_euclid(g.ny as Real - 1.0),
+                        (0.83 * t + 0.5).rem_euclid(g.nz as Real - 1.0),
+                    )
+                })
+                .collect();
+            let forces: Vec<Vector3<Real>> = (0..n)
+                .map(|i| {
+                    let t = i as Real;
+                    Vector3::new((1.3 * t).sin(), (0.7 * t).cos(), 0.1 * t - 3.0)
+                })
+                .collect();
+            let u: Vec<Vec<Real>> = (0..3)
+                .map(|d| {
+                    (0..g.len())
+                        .map(|c| ((c * (d + 2)) as Real * 0.013).sin())
+                        .collect()
+                })
+                .collect();
+            let uref = [&u[0][..], &u[1][..], &u[2][..]];
+            let mut v_serial = vec![Vector3::zeros(); n];
+            interpolate::<Cosine4>(&g, uref, &pts, &mut v_serial);
+            let mut f_serial = vec![vec![0.0; g.len()]; 3];
+            {
+                let [a, b, c] = &mut f_serial[..] else {
+                    unreachable!()
+                };
+                spread::<Cosine4>(&g, &pts, &forces, [a, b, c]);
+            }
+            let mut m_serial = vec![false; g.len()];
+            mark_support::<Cosine4>(&g, &pts, &mut m_serial);
+            for threads in [1, 3] {
+                let pool = rayon::ThreadPoolBuilder::new()
+                    .num_threads(threads)
+                    .build()
+                    .unwrap();
+                pool.install(|| {
+                    let mut st = Stencils::default();
+                    st.compute::<Cosine4>(&g, &pts);
+                    let mut v = vec![Vector3::zeros(); n];
+                    st.interpolate(uref, &mut v);
+                    let bits = |v: &[Vector3<Real>]| -> Vec<u64> {
+                        v.iter()
+                            .flat_map(|x| x.iter().map(|c| c.to_bits()))
+                            .collect()
+                    };
+                    assert_eq!(
+                        bits(&v),
+                        bits(&v_serial),
+                        "interpolation, {threads} threads"
+                    );
+                    // Garbage in the output: spread_zeroed must clear it.
+                    let mut f = vec![vec![7.0; g.len()]; 3];
+                    {
+                        let [a, b, c] = &mut f[..] else {
+                            unreachable!()
+                        };
+                        st.spread_zeroed(&forces, [a, b, c]);
+                    }
+                    for d in 0..3 {
+                        let a: Vec<u64> = f[d].iter().map(|x| x.to_bits()).collect();
+                        let b: Vec<u64> = f_serial[d].iter().map(|x| x.to_bits()).collect();
+                        assert_eq!(a, b, "spreading, component {d}, {threads} threads");
+                    }
+                    let mut m = vec![false; g.len()];
+                    st.mark_support(&mut m);
+                    assert_eq!(m, m_serial);
+                });
+            }
         }
     }
 
