@@ -48,6 +48,13 @@ pub struct Membrane {
     bending: Option<Helfrich>,
     tri_normals: Vec<Vector3<Real>>,
     scratch: Vec<Vector3<Real>>,
+    /// The three corner forces of each element (scratch of [`Membrane::elastic_forces`]).
+    tri_forces: Vec<[Vector3<Real>; 3]>,
+    /// For each vertex v, `incidence[incidence_start[v]..incidence_start[v + 1]]` lists the
+    /// (element, corner) pairs at v in increasing element order: the order in which the
+    /// serial loop over elements added their forces.
+    incidence_start: Vec<u32>,
+    incidence: Vec<(u32, u8)>,
 }
 
 impl Membrane {
@@ -97,7 +104,27 @@ impl Membrane {
         };
         let n = reference.n_vertices();
         let nt = reference.n_triangles();
+        let mut incidence_start = vec![0u32; n + 1];
+        for t in &reference.triangles {
+            for &v in t {
+                incidence_start[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..n {
+            incidence_start[v + 1] += incidence_start[v];
+        }
+        let mut fill = incidence_start.clone();
+        let mut incidence = vec![(0u32, 0u8); 3 * nt];
+        for (e, t) in reference.triangles.iter().enumerate() {
+            for (i, &v) in t.iter().enumerate() {
+                incidence[fill[v as usize] as usize] = (e as u32, i as u8);
+                fill[v as usize] += 1;
+            }
+        }
         Ok(Membrane {
+            tri_forces: vec![[Vector3::zeros(); 3]; nt],
+            incidence_start,
+            incidence,
             history_next: history.clone(),
             history,
             law,
@@ -205,29 +232,78 @@ impl Membrane {
         commit: bool,
         out: &mut [Vector3<Real>],
     ) -> Result<(), MembraneError> {
+        use rayon::prelude::*;
         self.check_lengths(positions, out)?;
         let coeffs = StepCoefficients::new(&self.law, dt)?;
         let g0 = self.law.g0();
         self.triangle_normals(positions);
-        out.fill(Vector3::zeros());
         let with_history = !self.history.is_empty();
-        for (e, t) in self.mesh.triangles.iter().enumerate() {
-            let el = &self.elements[e];
-            let (F, J, e1, e2) = self.deformation(e, t, positions)?;
+        // Each element's three corner forces into its own slots (on all threads), then each
+        // vertex sums its elements' in increasing element order: the additions of the serial
+        // loop over elements, in its order, so the forces are the same bit for bit for any
+        // number of threads. An error is the first failing element's, as in that loop.
+        let mut tri_forces = std::mem::take(&mut self.tri_forces);
+        let mut history_next = std::mem::take(&mut self.history_next);
+        let me = &*self;
+        let element = |e: usize, f: &mut [Vector3<Real>; 3]| {
+            let t = &me.mesh.triangles[e];
+            let el = &me.elements[e];
+            let (F, J, e1, e2) = me.deformation(e, t, positions)?;
             let F_invT = Matrix2::new(F[(1, 1)], -F[(1, 0)], -F[(0, 1)], F[(0, 0)]) / J;
             let hist = if with_history {
-                Some(&self.history[e])
+                Some(&me.history[e])
             } else {
                 None
             };
             let (P, next) = piola(g0, &coeffs, &F, J, &F_invT, hist);
-            if let Some(n) = next {
-                self.history_next[e] = n;
-            }
             for i in 0..3 {
-                let f = -el.area0 * (P * el.dN[i]);
-                out[t[i] as usize] += f.x * e1 + f.y * e2;
+                let fi = -el.area0 * (P * el.dN[i]);
+                f[i] = fi.x * e1 + fi.y * e2;
             }
+            Ok::<_, MembraneError>(next)
+        };
+        let first_error = if with_history {
+            tri_forces
+                .par_iter_mut()
+                .zip(history_next.par_iter_mut())
+                .enumerate()
+                .with_min_len(64)
+                .filter_map(|(e, (f, h))| match element(e, f) {
+                    Ok(next) => {
+                        if let Some(n) = next {
+                            *h = n;
+                        }
+                        None
+                    }
+                    Err(err) => Some((e, err)),
+                })
+                .min_by_key(|(e, _)| *e)
+        } else {
+            tri_forces
+                .par_iter_mut()
+                .enumerate()
+                .with_min_len(64)
+                .filter_map(|(e, f)| element(e, f).err().map(|err| (e, err)))
+                .min_by_key(|(e, _)| *e)
+        };
+        let (start, inc) = (&me.incidence_start, &me.incidence);
+        if first_error.is_none() {
+            let tf = &tri_forces;
+            out.par_iter_mut()
+                .enumerate()
+                .with_min_len(64)
+                .for_each(|(v, o)| {
+                    let mut acc = Vector3::zeros();
+                    for &(e, i) in &inc[start[v] as usize..start[v + 1] as usize] {
+                        acc += tf[e as usize][i as usize];
+                    }
+                    *o = acc;
+                });
+        }
+        self.tri_forces = tri_forces;
+        self.history_next = history_next;
+        if let Some((_, err)) = first_error {
+            return Err(err);
         }
         if commit && with_history {
             std::mem::swap(&mut self.history, &mut self.history_next);
@@ -442,6 +518,69 @@ mod tests {
         }
         m.forces(&x, 0.1, &mut t).unwrap();
         assert!(m.history().iter().any(|h| *h != ElementHistory::default()));
+    }
+
+    /// The elements run on all threads and each vertex sums its elements in element order:
+    /// the forces and the history are the same bit for bit on one thread and on three, and
+    /// equal to the serial element loop written out here.
+    #[test]
+    #[allow(non_snake_case)]
+    fn forces_do_not_depend_on_the_thread_count() {
+        let mesh = Mesh::icosphere(3, 1.0).unwrap();
+        let law = Law::StandardLinearSolid {
+            e_s: 1.0,
+            e_m: 3.0,
+            mu_s: 2.0,
+        };
+        let n = mesh.n_vertices();
+        let run = |threads: usize| {
+            let pool = rayon::ThreadPoolBuilder::new()
+                .num_threads(threads)
+                .build()
+                .unwrap();
+            pool.install(|| {
+                let mut m = Membrane::new(mesh.clone(), law, None).unwrap();
+                let mut f = vec![Vector3::zeros(); n];
+                let mut bits = Vec::new();
+                for k in 1..=3 {
+                    let mut x = stretched(&mesh, 1.0 + 0.03 * k as Real);
+                    for (i, p) in x.iter_mut().enumerate() {
+                        p.y += 0.01 * ((i * 7 + k) as Real).sin();
+                    }
+                    m.forces(&x, 0.1, &mut f).unwrap();
+                    bits.extend(f.iter().flat_map(|v| v.iter().map(|c| c.to_bits())));
+                }
+                (bits, m)
+            })
+        };
+        let (one, m1) = run(1);
+        let (three, _) = run(3);
+        assert_eq!(one, three);
+        // The serial loop of the elements, as the forces were summed before they ran in
+        // parallel: out[t[i]] += f_i in element order.
+        let mut m = m1.clone();
+        let x = stretched(&mesh, 1.2);
+        let mut par = vec![Vector3::zeros(); n];
+        m.forces_no_update(&x, 0.1, &mut par).unwrap();
+        let coeffs = StepCoefficients::new(&m.law, 0.1).unwrap();
+        m.triangle_normals(&x);
+        let mut ser = vec![Vector3::<Real>::zeros(); n];
+        for (e, t) in m.mesh.triangles.iter().enumerate() {
+            let el = &m.elements[e];
+            let (F, J, e1, e2) = m.deformation(e, t, &x).unwrap();
+            let F_invT = Matrix2::new(F[(1, 1)], -F[(1, 0)], -F[(0, 1)], F[(0, 0)]) / J;
+            let (P, _) = piola(m.law.g0(), &coeffs, &F, J, &F_invT, Some(&m.history[e]));
+            for i in 0..3 {
+                let f = -el.area0 * (P * el.dN[i]);
+                ser[t[i] as usize] += f.x * e1 + f.y * e2;
+            }
+        }
+        let b = |v: &[Vector3<Real>]| -> Vec<u64> {
+            v.iter()
+                .flat_map(|x| x.iter().map(|c| c.to_bits()))
+                .collect()
+        };
+        assert_eq!(b(&par), b(&ser));
     }
 
     #[test]
