@@ -7,6 +7,7 @@
 use capsule_lbm::scene::Scene;
 use capsule_lbm::sim::Simulation;
 use criterion::{criterion_group, criterion_main, Criterion};
+use std::time::{Duration, Instant};
 
 fn sim() -> Simulation {
     let text = "[capsule]\nradius = 12.5\nmesh_level = 4\n[physics]\nCa = 0.05\nV = 5.0\neta = 10.0\nG = 50.0\nEb = 0.025\n";
@@ -94,8 +95,74 @@ fn overhead(c: &mut Criterion) {
         g.bench_function(format!("a{a}/V1/coupled_step_again"), |b| {
             b.iter(|| v1.advance().unwrap())
         });
+        // Where the coupling's time goes inside a run: every iteration is a whole coupled
+        // step (the lattice step in between leaves the caches as in a run) and only the
+        // named phase is timed.
+        for phase in [
+            Phase::Couple,
+            Phase::Interpolate,
+            Phase::Forces,
+            Phase::Spread,
+        ] {
+            g.bench_function(format!("a{a}/V1/phase/{}", phase.name()), |b| {
+                b.iter_custom(|iters| timed_phase(&mut v1, phase, iters))
+            });
+        }
     }
     g.finish();
+}
+
+/// A part of the coupled step (issue 12 item 4).
+#[derive(Clone, Copy, PartialEq)]
+enum Phase {
+    /// Steps 1–5 together: everything but the lattice step.
+    Couple,
+    /// Eq. 2.6 (the box's velocity in the kernels' support, then the kernel sums).
+    Interpolate,
+    /// Eq. 2.7 and the membrane forces.
+    Forces,
+    /// Eq. 2.8 (the force box cleared and refilled).
+    Spread,
+}
+
+impl Phase {
+    fn name(self) -> &'static str {
+        match self {
+            Phase::Couple => "couple_all_but_lattice",
+            Phase::Interpolate => "interpolate",
+            Phase::Forces => "move_and_forces",
+            Phase::Spread => "spread",
+        }
+    }
+}
+
+/// `iters` whole coupled steps of `s`, of which only `phase` is timed.
+fn timed_phase(s: &mut Simulation, phase: Phase, iters: u64) -> Duration {
+    let mut t = Duration::ZERO;
+    for _ in 0..iters {
+        let (lattice, capsule, coupling) = s.parts_mut();
+        let t0 = Instant::now();
+        coupling.interpolate(lattice, capsule).unwrap();
+        let t1 = Instant::now();
+        coupling.move_nodes(capsule);
+        capsule
+            .membrane
+            .forces(&capsule.positions, 1.0, &mut capsule.forces)
+            .unwrap();
+        let t2 = Instant::now();
+        coupling.spread(lattice, capsule).unwrap();
+        let t3 = Instant::now();
+        coupling.viscosity(lattice, &capsule.positions).unwrap();
+        let t4 = Instant::now();
+        t += match phase {
+            Phase::Couple => t4 - t0,
+            Phase::Interpolate => t1 - t0,
+            Phase::Forces => t2 - t1,
+            Phase::Spread => t3 - t2,
+        };
+        lattice.step();
+    }
+    t
 }
 
 criterion_group!(benches, bench);
