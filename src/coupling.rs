@@ -140,6 +140,16 @@ impl Window {
         }
     }
 
+    /// [`Window::covers_row`] as a function of (y, z), with the box's wrapped origin computed
+    /// once and no division per row (what marking the lattice's rows calls ny·nz times).
+    pub fn row_cover(&self, dims: [usize; 3]) -> impl Fn(usize, usize) -> bool {
+        let o = [1, 2].map(|d| self.origin[d].rem_euclid(dims[d] as i64) as usize);
+        let (sy, sz, ny, nz) = (self.size[1], self.size[2], dims[1], dims[2]);
+        // (v + n − o) mod n for v, o in [0, n), by comparison.
+        let off = |v: usize, o: usize, n: usize| if v >= o { v - o } else { v + n - o };
+        move |y, z| off(y, o[0], ny) < sy && off(z, o[1], nz) < sz
+    }
+
     /// Does the box cover row (y, z) of a lattice of `dims` (with the periodic wrap in z)?
     pub fn covers_row(&self, y: usize, z: usize, dims: [usize; 3]) -> bool {
         let inside = |v: usize, d: usize| {
@@ -423,7 +433,7 @@ impl Coupling {
                     }
                 });
             });
-        lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));
+        lattice.set_force_rows(w.row_cover(dims));
         self.force_window = Some(w);
         Ok(())
     }
@@ -497,7 +507,7 @@ impl Coupling {
         // Outside the box every node holds the outer rate: when that is the lattice's uniform
         // rate bit for bit, the sweep need not read the field on the rows the box misses.
         if v.s_outer.to_bits() == lattice.s_nu().to_bits() {
-            lattice.set_s_nu_rows(|y, z| w.covers_row(y, z, dims));
+            lattice.set_s_nu_rows(w.row_cover(dims));
         }
         Ok(())
     }
@@ -554,8 +564,42 @@ impl Coupling {
     pub fn set_force_window(&mut self, lattice: &mut Lattice, w: Option<Window>) {
         let dims = self.dims;
         if let Some(w) = w {
-            lattice.set_force_rows(|y, z| w.covers_row(y, z, dims));
+            lattice.set_force_rows(w.row_cover(dims));
         }
         self.force_window = w;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The division-free row test and the per-plane walk visit exactly what the plain ones
+    /// do, for boxes that wrap in x and z (origin negative or past the end) and that do not.
+    #[test]
+    fn row_cover_and_plane_walk_match_the_plain_ones() {
+        let dims = [9, 7, 6];
+        for origin in [[-3, 0, -2], [5, 2, 4], [0, 1, 0], [8, 3, 5]] {
+            for size in [[4, 3, 2], [9, 7, 6], [1, 1, 1], [6, 4, 5]] {
+                let w = Window { origin, size };
+                let f = w.row_cover(dims);
+                for z in 0..dims[2] {
+                    for y in 0..dims[1] {
+                        assert_eq!(f(y, z), w.covers_row(y, z, dims), "{w:?} y {y} z {z}");
+                    }
+                }
+                let mut plain = Vec::new();
+                w.for_each(dims, |l, c| plain.push((l, c)));
+                let mut planes = Vec::new();
+                for z in 0..dims[2] {
+                    w.for_each_in_plane(dims, z, |l, c| {
+                        planes.push((l, c + z * dims[0] * dims[1]))
+                    });
+                }
+                plain.sort();
+                planes.sort();
+                assert_eq!(plain, planes, "{w:?}");
+            }
+        }
     }
 }

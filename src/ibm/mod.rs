@@ -290,22 +290,38 @@ impl Stencils {
         self.grid.as_ref()
     }
 
-    /// Marks in `mask` every node in the support of some point (what [`mark_support`] marks).
+    /// Marks in `mask` every node in the support of some point (what [`mark_support`] marks),
+    /// on all threads: each task marks the nodes of its own slab of z-planes.
     pub fn mark_support(&self, mask: &mut [bool]) {
+        use rayon::prelude::*;
         let g = self.grid.expect("stencils computed");
         assert_eq!(mask.len(), g.len());
+        let plane = g.nx * g.ny;
+        if plane == 0 || g.nz == 0 || self.is_empty() {
+            return;
+        }
         let s = self.support;
-        for p in self.idx.chunks_exact(3 * s) {
-            let (ix, iy, iz) = (&p[..s], &p[s..2 * s], &p[2 * s..]);
-            for &k in iz.iter().filter(|k| **k != u32::MAX) {
-                for &j in iy.iter().filter(|j| **j != u32::MAX) {
-                    let row = g.index(0, j as usize, k as usize);
-                    for &i in ix.iter().filter(|i| **i != u32::MAX) {
-                        mask[row + i as usize] = true;
+        let per = g.nz.div_ceil(4 * rayon::current_num_threads()).max(1);
+        mask.par_chunks_mut(per * plane)
+            .enumerate()
+            .for_each(|(t, mask)| {
+                let planes = t * per..((t + 1) * per).min(g.nz);
+                let off = t * per * plane;
+                for p in self.idx.chunks_exact(3 * s) {
+                    let (ix, iy, iz) = (&p[..s], &p[s..2 * s], &p[2 * s..]);
+                    for &k in iz
+                        .iter()
+                        .filter(|k| **k != u32::MAX && planes.contains(&(**k as usize)))
+                    {
+                        for &j in iy.iter().filter(|j| **j != u32::MAX) {
+                            let row = g.index(0, j as usize, k as usize) - off;
+                            for &i in ix.iter().filter(|i| **i != u32::MAX) {
+                                mask[row + i as usize] = true;
+                            }
+                        }
                     }
                 }
-            }
-        }
+            });
     }
 
     /// Calls `f(node_index, weight)` for the nodes of point `p` whose z index lies in

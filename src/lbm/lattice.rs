@@ -168,8 +168,11 @@ impl Lattice {
     /// zero on every other row (the immersed boundary knows its box). Default: all rows.
     pub fn set_force_rows(&mut self, active: impl Fn(usize, usize) -> bool) {
         let ny = self.params.dims.ny;
-        for (r, a) in self.force_rows.iter_mut().enumerate() {
-            *a = active(r % ny, r / ny);
+        // Row r = y + ny z, walked in that order without a division per row.
+        for (z, plane) in self.force_rows.chunks_mut(ny).enumerate() {
+            for (y, a) in plane.iter_mut().enumerate() {
+                *a = active(y, z);
+            }
         }
     }
     pub fn force_rows(&self) -> &[bool] {
@@ -196,8 +199,10 @@ impl Lattice {
     /// box). Default: all rows.
     pub fn set_s_nu_rows(&mut self, active: impl Fn(usize, usize) -> bool) {
         let ny = self.params.dims.ny;
-        for (r, a) in self.s_nu_rows.iter_mut().enumerate() {
-            *a = active(r % ny, r / ny);
+        for (z, plane) in self.s_nu_rows.chunks_mut(ny).enumerate() {
+            for (y, a) in plane.iter_mut().enumerate() {
+                *a = active(y, z);
+            }
         }
     }
     pub fn s_nu_field(&self) -> Option<&[Real]> {
