@@ -150,7 +150,9 @@ impl Window {
         move |y, z| off(y, o[0], ny) < sy && off(z, o[1], nz) < sz
     }
 
-    /// Does the box cover row (y, z) of a lattice of `dims` (with the periodic wrap in z)?
+    /// Does the box cover row (y, z) of a lattice of `dims` (with the periodic wrap in z)? The
+    /// reference [`Window::row_cover`] is tested against.
+    #[cfg(test)]
     pub(crate) fn covers_row(&self, y: usize, z: usize, dims: [usize; 3]) -> bool {
         let inside = |v: usize, d: usize| {
             let o = self.origin[d].rem_euclid(dims[d] as i64) as usize;

@@ -50,6 +50,7 @@ impl Grid {
     }
 
     /// Whether the grid has no node.
+    /// Whether there are no points.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -101,7 +102,9 @@ fn stencil_base<K: DeltaKernel>(x: Real) -> i64 {
 }
 
 /// Marks in `mask` (one flag per grid node) every node in the support of any of `points`:
-/// the nodes [`interpolate`] reads, so a velocity field is needed only there.
+/// the nodes [`interpolate`] reads, so a velocity field is needed only there. The serial
+/// reference of [`Stencils::mark_support`] (its unit test).
+#[cfg(test)]
 pub(crate) fn mark_support<K: DeltaKernel>(
     grid: &Grid,
     points: &[Vector3<Real>],
@@ -292,6 +295,7 @@ impl Stencils {
         }
     }
 
+    /// Whether there are no points.
     pub fn is_empty(&self) -> bool {
         self.len() == 0
     }
@@ -301,7 +305,7 @@ impl Stencils {
         self.grid.as_ref()
     }
 
-    /// Marks in `mask` every node in the support of some point (what [`mark_support`] marks),
+    /// Marks in `mask` every node in the support of some point (what the serial `mark_support` marks),
     /// on all threads: each task marks the nodes of its own slab of z-planes.
     pub fn mark_support(&self, mask: &mut [bool]) {
         use rayon::prelude::*;
