@@ -14,8 +14,8 @@
 //! - the elastic Ca = 0.05 capsule's D is converged at a = 8: GCI below 1 % (measured 0.1 %),
 //!   and lies inside the literature's ±0.02 of R&P 1998 (measured +0.0126);
 //! - the cosine and the 3-point kernel extrapolate kτ_r to the same limit under each assumed
-//!   order p = 1, 1.5, 2 of the error in w/a (limits 0.6079/0.6099, 0.6569/0.6567,
-//!   0.6813/0.6802: differences ≤ 0.0020; bound 0.01, a seventh of the 0.07 that the order
+//!   order p = 1, 1.5, 2 of the error in w/a (limits over a ≤ 8 0.6079/0.6099, 0.6569/0.6567,
+//!   0.6813/0.6802: differences ≤ 0.0020; with the cosine's a = 10 of the report ≤ 0.0066; bound 0.01, a seventh of the 0.07 that the order
 //!   itself moves the limit), while their kτ_r at equal a differ by 0.030 (a = 6) and 0.016
 //!   (a = 8): the recovery's resolution error is the kernel's width over the radius;
 //! - at equal a the narrower kernel is nearer that limit (a = 6: 0.7335 against 0.7637);
