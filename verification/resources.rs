@@ -130,9 +130,17 @@ fn measured_run(assert_memory: bool) {
     let u = scene.lattice_units().unwrap();
     let e = estimate(&scene, &u, storage(&scene));
     let est = e.memory();
+    // The run's own peak (VmHWM of its process image, in summary.json) and this test
+    // process's peak so far: wait4's ru_maxrss of a child started by posix_spawn (vfork) is at
+    // least the parent's VmHWM, because exec records the shared old image's high-water mark.
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let own = summary["cost"]["peak_resident_bytes"].as_u64().unwrap_or(0);
+    let parent = capsule_lbm::app::resources::self_status_bytes("VmHWM").unwrap_or(0);
     eprintln!(
-        "memory: estimated {est} B, measured peak RSS {peak} B (ratio {:.3})",
-        est as f64 / peak as f64
+        "memory: estimated {est} B, measured peak RSS {peak} B (ratio {:.3}); the run's own VmHWM {own} B (ratio {:.3}); this test process's VmHWM {parent} B",
+        est as f64 / peak as f64,
+        est as f64 / own.max(1) as f64
     );
     if assert_memory {
         assert!(
