@@ -4,9 +4,14 @@
 //!
 //! Claims:
 //! - **Memory**: the estimated peak is an upper bound of the measured peak resident memory of
-//!   a run (the kernel's `ru_maxrss` of the child process, taken with `wait4`), and not a
-//!   loose one: within 25 % of it on a run where the lattice is most of the memory (a = 8,
-//!   80 × 80 × 64 cells, with checkpoints and VTK frames, so every transient buffer occurs).
+//!   a run (the run's own `VmHWM`, which it writes to `summary.json` after its last large
+//!   buffer, the final-state fingerprint), and not a loose one: within 25 % of it on a run
+//!   where the lattice is most of the memory (a = 8, 80 × 80 × 64 cells, with checkpoints and
+//!   VTK frames, so every transient buffer occurs). Not `wait4`'s `ru_maxrss` of the child:
+//!   Linux raises a child's `ru_maxrss` to the high-water mark of the image it replaces at
+//!   exec, which for a child of this test process is the test process's own peak (the suite's
+//!   in-process lattices: 284-295 MB read for a 137 MB run in the full suite; with 250 MB held
+//!   by this process, 496-529 MB against the run's own 135.7-137.3 MB).
 //! - **Disk**: the bytes the run left in its folder (everything but the checkpoint, which a
 //!   finished run deletes) lie within 10 % of the estimate for those items.
 //! - **Refusal**: a = 64 under a 6 GiB address-space limit (the report: an abort with
@@ -90,28 +95,13 @@ fn dir_bytes(d: &Path) -> u64 {
         .sum()
 }
 
-/// Memory bound, run alone (`cargo test --release --test verification -- --ignored
-/// resources_memory_alone`): 137.08 MB peak vs 144.12 MB estimated. FINDING: inside the full
-/// suite the same run's VmHWM read 245 MB (and wait4 284-295 MB); the cause is not found, so
-/// the bound is not in the gate (README, closing note).
+/// Measured: 144.12 MB estimated against the run's own peak of 135.7-137.5 MB (ratio
+/// 1.048-1.062) over five runs, alone and two side by side in one test process; wait4's
+/// ru_maxrss equals that peak to the byte when this process is small, so nothing after the
+/// summary raises it.
 #[test]
-#[ignore]
-fn resources_memory_alone() {
-    measured_run(true);
-}
-
-#[test]
-fn estimate_bounds_the_written_bytes() {
-    measured_run(false);
-}
-
-fn measured_run(assert_memory: bool) {
-    // Each case its own folder: the two ran into one folder side by side before.
-    let dir = case_dir(if assert_memory {
-        "measured-memory"
-    } else {
-        "measured-disk"
-    });
+fn estimate_bounds_the_peak_memory_and_the_written_bytes() {
+    let dir = case_dir("measured");
     let scene_path = dir.join("scene.toml");
     std::fs::write(&scene_path, MEASURED).unwrap();
     let out = dir.join("run");
@@ -142,18 +132,17 @@ fn measured_run(assert_memory: bool) {
         est as f64 / peak as f64,
         est as f64 / own.max(1) as f64
     );
-    if assert_memory {
-        assert!(
-            est >= peak,
-            "the estimate {est} is below the measured peak {peak}"
-        );
-        // 25 %: the estimate counts the transients at their full size and the process at a
-        // round 12 MiB; measured ratio in the comment of the module's commit.
-        assert!(
-            (est as f64) < 1.25 * peak as f64,
-            "the estimate {est} is more than 25 % above the measured peak {peak}"
-        );
-    }
+    assert!(own > 0, "no peak_resident_bytes in the run's summary.json");
+    assert!(
+        est >= own,
+        "the estimate {est} is below the run's measured peak {own}"
+    );
+    // 25 %: the estimate counts the transients at their full size and the process at a
+    // round 12 MiB; measured ratio 1.048-1.062 (above).
+    assert!(
+        (est as f64) < 1.25 * own as f64,
+        "the estimate {est} is more than 25 % above the run's measured peak {own}"
+    );
     let written = dir_bytes(&out);
     let expected: u64 = e
         .disk
