@@ -1,5 +1,6 @@
 //! Soak (issue 15, full tier only): a long run of the real binary at a = 5 (kt = 200: 150 of
-//! shear, 50 of recovery, 3·10^5 steps) with a checkpoint every kt and VTK frames every 5 kt.
+//! shear, 50 of recovery; 6·10^5 steps at the default τ = 1, about 40 minutes a run here) with a
+//! checkpoint every kt and VTK frames every 5 kt.
 //!
 //! Claims:
 //! - **Flat memory**: the median resident memory (sampled every half second) over the last
@@ -16,6 +17,7 @@
 //!
 //! `SOAK_KT=20 cargo test --release soak -- --ignored` runs a shorter soak (same claims).
 
+use std::io::Write;
 use std::path::{Path, PathBuf};
 use std::process::{Command, Stdio};
 use std::time::{Duration, Instant};
@@ -55,6 +57,11 @@ fn open_fds(pid: u32) -> Option<usize> {
     Some(std::fs::read_dir(format!("/proc/{pid}/fd")).ok()?.count())
 }
 
+/// What a child wrote to its standard error (kept in `NAME.stderr` beside the runs).
+fn stderr_of(base: &Path, name: &str) -> String {
+    std::fs::read_to_string(base.join(format!("{name}.stderr"))).unwrap_or_default()
+}
+
 fn fingerprint(out: &Path) -> String {
     let s = std::fs::read_to_string(out.join("summary.json")).unwrap();
     let v: serde_json::Value = serde_json::from_str(&s).unwrap();
@@ -87,18 +94,27 @@ fn soak_memory_flat_files_closed_resume_identical() {
             "--quiet",
         ])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(base.join("uninterrupted.stderr")).unwrap())
         .spawn()
         .unwrap();
     let pid = child.id();
+    // The trace goes to rss_fds.csv as it is sampled, so that a run that fails keeps it.
+    let mut trace_file = std::fs::File::create(base.join("rss_fds.csv")).unwrap();
+    writeln!(trace_file, "seconds,rss_kb,open_fds").unwrap();
     let mut trace: Vec<(f64, u64, usize)> = Vec::new();
     loop {
         if let Some(st) = child.try_wait().unwrap() {
-            assert!(st.success(), "the soak run failed: {st}");
+            assert!(
+                st.success(),
+                "the soak run failed: {st}: {}",
+                stderr_of(&base, "uninterrupted")
+            );
             break;
         }
         if let (Some(rss), Some(fds)) = (status_kb(pid, "VmRSS:"), open_fds(pid)) {
-            trace.push((t0.elapsed().as_secs_f64(), rss, fds));
+            let t = t0.elapsed().as_secs_f64();
+            writeln!(trace_file, "{t:.1},{rss},{fds}").unwrap();
+            trace.push((t, rss, fds));
         }
         std::thread::sleep(Duration::from_millis(500));
     }
@@ -124,15 +140,6 @@ fn soak_memory_flat_files_closed_resume_identical() {
     let rss1 = median(&window(0.75, 0.98));
     let fds0 = window(0.0, 0.5).iter().map(|t| t.2).max().unwrap();
     let fds1 = window(0.5, 1.0).iter().map(|t| t.2).max().unwrap();
-    let csv: String = trace
-        .iter()
-        .map(|(t, r, f)| format!("{t:.1},{r},{f}\n"))
-        .collect();
-    std::fs::write(
-        base.join("rss_fds.csv"),
-        format!("seconds,rss_kb,open_fds\n{csv}"),
-    )
-    .unwrap();
     eprintln!(
         "soak kt = {kt}: {wall:.0} s, {} samples; median RSS second quarter {rss0} kB, last quarter {rss1} kB; open fds {fds0} -> {fds1}",
         trace.len()
@@ -162,7 +169,7 @@ fn soak_memory_flat_files_closed_resume_identical() {
             "--quiet",
         ])
         .stdout(Stdio::null())
-        .stderr(Stdio::null())
+        .stderr(std::fs::File::create(base.join("interrupted.stderr")).unwrap())
         .spawn()
         .unwrap();
     std::thread::sleep(Duration::from_secs_f64(frac * wall));
@@ -178,9 +185,14 @@ fn soak_memory_flat_files_closed_resume_identical() {
     let st = Command::new(BIN)
         .args(["resume", cut.to_str().unwrap(), "--quiet"])
         .stdout(Stdio::null())
+        .stderr(std::fs::File::create(base.join("resume.stderr")).unwrap())
         .status()
         .unwrap();
-    assert!(st.success(), "resume failed");
+    assert!(
+        st.success(),
+        "resume failed: {st}: {}",
+        stderr_of(&base, "resume")
+    );
     assert_eq!(
         std::fs::read(full.join("timeseries.csv")).unwrap(),
         std::fs::read(cut.join("timeseries.csv")).unwrap(),
