@@ -381,7 +381,7 @@ fn nearest_existing(p: &Path) -> std::path::PathBuf {
 }
 
 /// A `kB` field of `/proc/self/status` (`VmSize`, `VmHWM`, ...) in bytes.
-pub(crate) fn self_status_bytes(key: &str) -> Option<u64> {
+pub fn self_status_bytes(key: &str) -> Option<u64> {
     let s = std::fs::read_to_string("/proc/self/status").ok()?;
     s.lines().find_map(|l| {
         let kb: u64 = l
