@@ -59,6 +59,9 @@ fn resolution_ladders_full() {
     assert!((ours - rp).abs() < 0.02, "D {ours:.4} vs R&P {rp:.4}");
 
     // The kernels' kτ_r limits at each fixed order.
+    let get = |r: &ladders::LadderRun| r.run.k_tau_r;
+    let cos6 = value_at(&s, "elastic Ca=0.05", 6.0, get);
+    let roma6 = value_at(&s, "elastic Ca=0.05 roma3", 6.0, get);
     for order in [1.0, 1.5, 2.0] {
         let lim = |k: &str| {
             s.kernel_width
@@ -73,9 +76,6 @@ fn resolution_ladders_full() {
             "p = {order}: k tau_r limits {c:.4} (cosine) vs {r:.4} (roma3)"
         );
         // At equal a the 3-point kernel is nearer the (common) limit.
-        let get = |r: &ladders::LadderRun| r.run.k_tau_r;
-        let cos6 = value_at(&s, "elastic Ca=0.05", 6.0, get);
-        let roma6 = value_at(&s, "elastic Ca=0.05 roma3", 6.0, get);
         let common = 0.5 * (c + r);
         assert!(
             (roma6 - common).abs() < (cos6 - common).abs(),

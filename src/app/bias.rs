@@ -169,7 +169,14 @@ fn plan(full: bool) -> Plan {
 }
 
 /// The base scene of the study: the paper's capsule at radius `a` and capillary number `ca`.
-fn scene(a: Real, ca: Real, level: u32, shear: Real, recovery: Real, corr: &str) -> toml::Table {
+pub(crate) fn scene(
+    a: Real,
+    ca: Real,
+    level: u32,
+    shear: Real,
+    recovery: Real,
+    corr: &str,
+) -> toml::Table {
     let level = if a >= 12.5 { level.max(4) } else { level };
     let text = format!(
         "[capsule]\nradius = {a:?}\nmesh_level = {level}\n[physics]\nCa = {ca:?}\n[protocol]\nshear_kt = {shear:?}\nrecovery_kt = {recovery:?}\n[numerics]\ntau = 2.0\nradius_correction = \"{corr}\"\n[output]\ncheckpoint_every_kt = 1.0\n"
@@ -560,7 +567,7 @@ fn budget(
     })
 }
 
-fn fmt_opt(x: Option<Real>, digits: usize) -> String {
+pub(crate) fn fmt_opt(x: Option<Real>, digits: usize) -> String {
     x.map_or("–".into(), |v| format!("{v:.digits$}"))
 }
 

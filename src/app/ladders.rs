@@ -132,29 +132,25 @@ fn cases(full: bool) -> Vec<Case> {
     }
 }
 
-/// The case's scene at radius `a`. The elastic Ca = 0.05 scene is written exactly as
-/// `capsule report bias` writes it, so that study's runs are reused when copied in.
+/// The case's scene at radius `a`: `capsule report bias`'s base scene (so that study's runs are
+/// reused when copied in) with the case's viscosity ratio, membrane viscosity and kernel.
 fn scene(c: &Case, a: Real, level: u32) -> Result<toml::Table, String> {
-    let (ca, shear, recovery) = (c.ca, c.shear_kt, c.recovery_kt);
-    let mut text = format!(
-        "[capsule]\nradius = {a:?}\nmesh_level = {level}\n[physics]\nCa = {ca:?}\n[protocol]\nshear_kt = {shear:?}\nrecovery_kt = {recovery:?}\n[numerics]\ntau = 2.0\nradius_correction = \"hydrodynamic\"\n[output]\ncheckpoint_every_kt = 1.0\n"
-    );
+    use toml::Value::{Float, String as S};
+    let mut t = bias::scene(a, c.ca, level, c.shear_kt, c.recovery_kt, "hydrodynamic");
+    let mut set = |key: &str, v: toml::Value| {
+        ensemble::set_path(&mut t, key, v).map_err(|e| format!("{}: {e}", c.name))
+    };
     if c.v != 1.0 {
-        text = text.replace("[physics]\n", &format!("[physics]\nV = {:?}\n", c.v));
-    }
-    if c.kernel != "cosine" {
-        text = text.replace(
-            "[numerics]\n",
-            &format!("[numerics]\nkernel = \"{}\"\n", c.kernel),
-        );
+        set("physics.V", Float(c.v))?;
     }
     if c.eta > 0.0 {
-        text = text.replace(
-            "[physics]\n",
-            &format!("[physics]\neta = {:?}\nG = {:?}\n", c.eta, c.g),
-        );
+        set("physics.eta", Float(c.eta))?;
+        set("physics.G", Float(c.g))?;
     }
-    toml::from_str(&text).map_err(|e| format!("{}: {e}", c.name))
+    if c.kernel != "cosine" {
+        set("numerics.kernel", S(c.kernel.to_string()))?;
+    }
+    Ok(t)
 }
 
 fn label(c: &Case, a: Real) -> String {
@@ -453,9 +449,7 @@ fn analyse(tier: &str, cs: &[Case], runs: Vec<LadderRun>) -> Study {
     }
 }
 
-fn opt(x: Option<Real>, digits: usize) -> String {
-    x.map_or("–".into(), |v| format!("{v:.digits$}"))
-}
+use bias::fmt_opt as opt;
 
 fn write(out: &Path, s: &Study) -> Result<(), String> {
     std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
