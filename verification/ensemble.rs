@@ -1,9 +1,13 @@
 //! The ensemble chain of the paper's §4 (runs → fits of eqs. 4.1–4.2 → bilinear fits of eqs.
 //! 4.5–4.6 with 95 % intervals → artificial-viscosity twins, eq. 4.7), quick tier: 3 values of V
-//! × 3 of η at a = 4 (320 triangles), Ca = 0.05, through `capsule_lbm::app::ensemble::sweep`, once with
-//! two runs at a time on one lattice thread each and once one run at a time on two threads.
-//! The two must give bitwise the same coefficients (the lattice step does not depend on the
-//! thread count, and nothing in the chain depends on the order the runs finish in).
+//! × 3 of η at a = 4 (320 triangles), Ca = 0.05, through `capsule_lbm::app::ensemble::sweep`,
+//! two runs at a time on one lattice thread each. The coefficients must not depend on how the
+//! ensemble was executed, which is two facts, each checked: a member run one at a time on two
+//! threads ends in bitwise the same state and fits as in the ensemble (two members, the corners
+//! of V = 2 with the most physics on; `lbm_determinism` and `capsule_protocol` hold the thread
+//! count for every scene kind), and the report takes its rows in member order, whatever order
+//! the runs finish in (given another order, the fits move by round-off only: checked). Until 2026-12-18 the whole ensemble was
+//! run a second time serially, 9 more runs for the same two facts (a third of the case's time).
 //!
 //! Full tier: the paper's three ensembles, `capsule sweep scenes/sweeps/table1_*.toml`, with its
 //! report under `reports/` (see `reports/README.md`).
@@ -16,16 +20,31 @@ use std::path::Path;
 
 const BASE: &str = "[capsule]\nradius = 4.0\nmesh_level = 2\n[physics]\nCa = 0.05\nG = 50.0\n[protocol]\nshear_kt = 4.0\nrecovery_kt = 3.0\n[numerics]\ntau = 2.0\n";
 
-fn sweep_file(dir: &Path, jobs: usize, threads: usize, twins: bool) -> std::path::PathBuf {
+fn sweep_file(
+    dir: &Path,
+    jobs: usize,
+    threads: usize,
+    twins: bool,
+    vary: &str,
+) -> std::path::PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     std::fs::write(dir.join("base.toml"), BASE).unwrap();
     let p = dir.join("sweep.toml");
     std::fs::write(
         &p,
-        format!("base = \"base.toml\"\njobs = {jobs}\nthreads_per_run = {threads}\ntwins = {twins}\n[vary]\n\"physics.V\" = [0.5, 1.0, 2.0]\n\"physics.eta\" = [0.0, 5.0, 10.0]\n"),
+        format!("base = \"base.toml\"\njobs = {jobs}\nthreads_per_run = {threads}\ntwins = {twins}\n[vary]\n{vary}"),
     )
     .unwrap();
     p
+}
+
+/// The paper's design: 3 × 3.
+const VARY: &str = "\"physics.V\" = [0.5, 1.0, 2.0]\n\"physics.eta\" = [0.0, 5.0, 10.0]\n";
+/// Two of its members, run again one at a time.
+const VARY_AGAIN: &str = "\"physics.V\" = [2.0]\n\"physics.eta\" = [0.0, 10.0]\n";
+
+fn fingerprint(dir: &Path) -> String {
+    capsule_lbm::io::RunFolder::new(dir).read_summary().unwrap()["final_state_xxh64"].to_string()
 }
 
 fn rows_of(file: &Path, out: &Path) -> Vec<Row> {
@@ -64,8 +83,8 @@ fn ensemble_chain_quick() {
     let root = out_dir("ensemble");
     let _ = std::fs::remove_dir_all(root.join("parallel"));
     let _ = std::fs::remove_dir_all(root.join("serial"));
-    let par = sweep_file(&root.join("parallel"), 2, 1, true);
-    let ser = sweep_file(&root.join("serial"), 1, 2, false);
+    let par = sweep_file(&root.join("parallel"), 2, 1, true, VARY);
+    let ser = sweep_file(&root.join("serial"), 1, 2, false, VARY_AGAIN);
     let o = ensemble::sweep(&par, &root.join("parallel"), true).unwrap();
     assert_eq!(o.failed, 0, "{}", o.report);
     ensemble::sweep(&ser, &root.join("serial"), true).unwrap();
@@ -74,12 +93,38 @@ fn ensemble_chain_quick() {
         rows_of(&par, &root.join("parallel")),
         rows_of(&ser, &root.join("serial")),
     );
-    let (ep, es) = (report::ensembles(&rp), report::ensembles(&rs));
+    // A member run alone on two threads: the same final state (bitwise) and the same fits.
+    assert_eq!(rs.len(), 2);
+    for r in &rs {
+        let p = rp.iter().find(|p| p.label == r.label).unwrap();
+        assert_eq!(fingerprint(&p.dir), fingerprint(&r.dir), "{}", r.label);
+        assert_eq!(format!("{:?}", (&p.s, &p.r)), format!("{:?}", (&r.s, &r.r)));
+    }
+    let ep = report::ensembles(&rp);
     assert_eq!(ep.len(), 1);
-    let (fp, fs) = (&ep[0], &es[0]);
-    // Bitwise the same coefficients, intervals and R² in both orders.
-    assert_eq!(fp.fit_s, fs.fit_s);
-    assert_eq!(fp.fit_r, fs.fit_r);
+    let fp = &ep[0];
+    // The report reads its rows in member order (`Sweep::members`), never in the order the
+    // runs finish, so the execution cannot reorder the fits' sums. Given the rows in another
+    // order the least-squares fits agree to round-off only (measured: 4e-16 relative in a, b,
+    // c and the intervals, R² bitwise), which is all a reordering may change: bound 1e-12.
+    let close = |x: &Result<Bilinear, String>, y: &Result<Bilinear, String>| {
+        let (x, y) = (x.as_ref().unwrap(), y.as_ref().unwrap());
+        let v = |f: &Bilinear| [f.a, f.b, f.c, f.ci95[0], f.ci95[1], f.ci95[2], f.r2];
+        assert_eq!(x.n, y.n);
+        for (p, q) in v(x).iter().zip(v(y)) {
+            assert!((p - q).abs() <= 1e-12 * p.abs(), "{x:?}\n{y:?}");
+        }
+    };
+    for order in [
+        rp.iter().rev().cloned().collect::<Vec<_>>(),
+        rp[4..].iter().chain(&rp[..4]).cloned().collect(),
+    ] {
+        let fs = &report::ensembles(&order)[0];
+        close(&fp.fit_s, &fs.fit_s);
+        close(&fp.fit_r, &fs.fit_r);
+        close(&fp.fit_s_mu_a, &fs.fit_s_mu_a);
+        close(&fp.fit_r_mu_a, &fs.fit_r_mu_a);
+    }
     // Every run reached a plateau and recovered: all nine in both fits.
     let (s, r) = (fp.fit_s.as_ref().unwrap(), fp.fit_r.as_ref().unwrap());
     assert!(fp.left_out.is_empty(), "{:?}", fp.left_out);
@@ -102,8 +147,6 @@ fn ensemble_chain_quick() {
     // μ_s/(a μ_c)): the paper's R² > 0.99 for kτ_r points to η_a. Bound: 0.99, the paper's.
     let ra = fp.fit_r_mu_a.as_ref().unwrap();
     assert!(ra.r2 > 0.99 && ra.r2 > r.r2, "{ra:?}");
-    assert_eq!(fp.fit_r_mu_a, fs.fit_r_mu_a);
-    assert_eq!(fp.fit_s_mu_a, fs.fit_s_mu_a);
 
     // The artificial-viscosity twins (eq. 4.7): an elastic capsule at V* has nearly the
     // viscoelastic capsule's kτ. Measured at a = 4 (see TWIN_BOUND).
