@@ -5,14 +5,16 @@
 //! Physics claims: bending resists deformation, so D falls monotonically with Eb
 //! (Eb = 0, 0.0375, 0.1), and Eb = 0 is exactly the elastic case (no bending force is built).
 //!
-//! Quick tier: a = 6 nodes, 1280 triangles, τ = 1.5; Eb = 0 to kt = 4 (the elastic case's
-//! duration, to reproduce its number), Eb = 0.0375 and 0.1 to kt = 2 (Le 2010 is steady from
-//! kt ≈ 1.5); D is compared across Eb at kt = 2. As in the elastic case the kernel width makes
+//! Quick tier: a = 6 nodes, 1280 triangles, τ = 1.5; Eb = 0, 0.0375 and 0.1 to kt = 2 (Le 2010
+//! is steady from kt ≈ 1.5); D is compared across Eb at kt = 2. That Eb = 0 is the elastic case
+//! is asserted on the scenes (Eb = 0 written out resolves to the same scene as Eb left out, and
+//! a scene determines its run bitwise: `faults`, `capsule_restart`); until 2026-12-18 the Eb = 0
+//! run also went on to kt = 4 to meet the tradeoff case's 0.287, the same scene run twice. As in the elastic case the kernel width makes
 //! the capsule effectively larger and softer (an O(h/a) bias, +9.9 % on D at Eb = 0), but with
 //! bending the over-prediction measured here is only +1.9 % of Le 2010: part of the agreement
 //! is a cancellation of errors at this resolution, so the band is the measured error with a
-//! small margin, not evidence of convergence. Run time measured on this machine (2 threads):
-//! 89 s (the bending force costs about 6 ms per step at a = 6).
+//! small margin, not evidence of convergence. Run time measured on this machine (one
+//! thread, alone): 69 s (the bending force costs about 6 ms per step at a = 6).
 //! Full tier (`#[ignore]`): the paper's a = 12.5, 5120 triangles, τ = 1, kt = 5 (the end of the
 //! Le 2010 record), late D within ±0.01 of Le 2010 and D still decreasing with Eb.
 
@@ -101,7 +103,7 @@ fn bending_capsule_quick() {
         Scene::from_toml(&scene(None, 6.0, 3, 1.5, 4.0)).unwrap()
     );
     let t0 = std::time::Instant::now();
-    let rows = sweep(6.0, 3, 1.5, 2.0, 4.0, "quick");
+    let rows = sweep(6.0, 3, 1.5, 2.0, 2.0, "quick");
     let (d_ref, diff, max_diff) = against_le2010(&rows[1].curve);
     eprintln!(
         "quick: Le 2010 {d_ref:.4}, D - Le {diff:+.4} (relative {:+.3}), max curve diff {max_diff:.4}, {:.1} s",
@@ -111,16 +113,12 @@ fn bending_capsule_quick() {
     insta::assert_json_snapshot!(
         "bending_quick",
         serde_json::json!({
-            "D_elastic_kt4": sig(rows[0].d_end, 3),
             "D_kt2": rows.iter().map(|r| serde_json::json!({"Eb": r.eb, "D": sig(r.d_at, 3)})).collect::<Vec<_>>(),
             "D_le2010": sig(d_ref, 3),
             "D_minus_le2010": sig(diff, 3),
             "max_curve_diff": sig(max_diff, 3),
         })
     );
-    // Eb = 0 reproduces the elastic case's snapshot (D = 0.287 at kt = 4, Ca = 0.05; measured
-    // 0.2872).
-    assert_eq!(sig(rows[0].d_end, 3), ELASTIC_D_CA005);
     // Bending resists deformation: D strictly decreases with Eb (measured D(kt = 2) = 0.2809,
     // 0.1494, 0.0829 for Eb = 0, 0.0375, 0.1).
     for w in rows.windows(2) {
@@ -141,8 +139,6 @@ fn bending_capsule_quick() {
     assert!(max_diff < MAX_CURVE_DIFF, "curve differs by {max_diff:.4}");
 }
 
-/// The elastic case's quick-tier D_end at Ca = 0.05 (its snapshot).
-const ELASTIC_D_CA005: f64 = 0.287;
 /// Measured D − Le 2010 at kt = 2: +0.0028 (0.1494 against 0.1466; an over-prediction, the
 /// kernel's widening); band [0, 0.005), the digitisation error.
 const DIFF_LO: f64 = 0.0;
