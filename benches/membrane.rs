@@ -1,7 +1,7 @@
 //! Lagrangian-side costs at the paper's resolution: membrane forces for the level-4 icosphere
 //! (5120 triangles, 2562 nodes), interpolation and spreading of its nodes on the 125 × 125 × 100
 //! lattice, and the viscosity field of a sphere of radius 12.5 on that lattice.
-//! `cargo bench --bench membrane -- --warm-up-time 1 --measurement-time 3`
+//! `cargo bench -p capsule-lbm-benches --bench membrane -- --warm-up-time 1 --measurement-time 3`
 
 use capsule_lbm::ibm::{interpolate, spread, Cosine4, Grid};
 use capsule_lbm::membrane::helfrich::CurvatureFit;
