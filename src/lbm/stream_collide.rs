@@ -165,9 +165,15 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         let overlap = pass == Pass::TwoArray;
         macro_rules! go {
             ($force:expr, $field:expr, $wall:expr) => {
-                vector_row::<T, $force, $field, GUO, $wall>(
-                    &ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, &rates,
-                )
+                if T::WIDE {
+                    wide_rows::row::<T, $force, $field, GUO, $wall>(
+                        &ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, &rates,
+                    )
+                } else {
+                    narrow_rows::row::<T, $force, $field, GUO, $wall>(
+                        &ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, &rates,
+                    )
+                }
             };
         }
         scalar(0);
@@ -193,6 +199,44 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         (0..rows).into_par_iter().with_min_len(4).for_each(body);
     }
 }
+
+/// The row kernels of one storage, instantiated from a module of their own. Codegen units
+/// follow modules, and `vector_row` (`#[inline]`) is copied into the unit of its caller, so
+/// the f64 and the f32 kernels are optimised in two units side by side instead of one after
+/// the other in this module's.
+macro_rules! row_kernels {
+    ($m:ident) => {
+        mod $m {
+            use super::{vector_row, Rates, Real, RowPtrs, Stored};
+            #[inline(never)]
+            #[allow(clippy::too_many_arguments)]
+            pub(super) fn row<
+                T: Stored,
+                const FORCE: bool,
+                const FIELD: bool,
+                const GUO: bool,
+                const WALL: bool,
+            >(
+                ptrs: &RowPtrs<T>,
+                row0: usize,
+                nx: usize,
+                overlap: bool,
+                fx: &[Real],
+                fy: &[Real],
+                fz: &[Real],
+                field: &[Real],
+                s_nu: Real,
+                rates: &Rates,
+            ) -> usize {
+                vector_row::<T, FORCE, FIELD, GUO, WALL>(
+                    ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, rates,
+                )
+            }
+        }
+    };
+}
+row_kernels!(wide_rows);
+row_kernels!(narrow_rows);
 
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
 /// `src[i] + x`, the destination of f*_j is `dst[j] + x`.
@@ -238,11 +282,11 @@ fn row_ptrs<T>(
 /// the same bits (the inputs are in the other array); in place a cell's inputs are gone once
 /// it is written, so there the remainder goes to the scalar path.
 ///
-/// Not inlined, and chosen once per row: the vector kernel is compiled once per (storage,
-/// force, field, forcing, wall) instead of once per match arm of every `sweep` instance.
-/// Inlined into each arm it was 96 copies of the MRT kernel in one codegen unit, about
-/// 110 s of the crate's 160 s release build on this machine (the unit optimised alone).
-#[inline(never)]
+/// Chosen once per row (through `wide_rows`/`narrow_rows`): the vector kernel is compiled once
+/// per (storage, force, field, forcing, wall) instead of once per match arm of every `sweep`
+/// instance. Inlined into each arm it was 96 copies of the MRT kernel in one codegen unit,
+/// which LLVM optimised alone for about 110 s of the crate's 165 s release build here.
+#[inline]
 #[allow(clippy::too_many_arguments)]
 fn vector_row<
     T: Stored,
