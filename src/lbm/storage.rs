@@ -21,8 +21,6 @@ pub(crate) fn population_stride(d: Dims) -> usize {
 /// A stored population value: f64 holds f itself, f32 the deviation f − w from the rest
 /// equilibrium (w = w_i ρ₀, ρ₀ = 1). Loading gives f in f64; storing rounds once.
 pub(crate) trait Stored: Copy + Default + Send + Sync + 'static {
-    /// f64 storage (8 bytes a value); f32 is the narrow one.
-    const WIDE: bool;
     /// f from the stored value of a population of weight `w`.
     fn load(v: Self, w: Real) -> Real;
     /// The stored value of f.
@@ -44,7 +42,6 @@ pub(crate) trait Stored: Copy + Default + Send + Sync + 'static {
 }
 
 impl Stored for f64 {
-    const WIDE: bool = true;
     #[inline(always)]
     fn load(v: f64, _: Real) -> Real {
         v
@@ -72,7 +69,6 @@ impl Stored for f64 {
 }
 
 impl Stored for f32 {
-    const WIDE: bool = false;
     #[inline(always)]
     fn load(v: f32, w: Real) -> Real {
         v as Real + w

@@ -162,33 +162,42 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         // `src[i] + x`, the destination of f*_j is `dst[j] + x`.
         let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
         let wall = rs.corr.iter().any(|c| *c != 0.0);
-        let overlap = pass == Pass::TwoArray;
-        macro_rules! go {
-            ($force:expr, $field:expr, $wall:expr) => {
-                if T::WIDE {
-                    wide_rows::row::<T, $force, $field, GUO, $wall>(
-                        &ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, &rates,
+        let run = |x: usize| {
+            let c = row0 + x;
+            macro_rules! go {
+                ($force:expr, $field:expr, $wall:expr) => {
+                    chunk::<T, $force, $field, GUO, $wall>(
+                        &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
                     )
-                } else {
-                    narrow_rows::row::<T, $force, $field, GUO, $wall>(
-                        &ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, &rates,
-                    )
-                }
-            };
-        }
-        scalar(0);
-        // Wall, force and field are per-row facts: the row's kernel is chosen once here.
-        let x = match (wall, force_on, field_on) {
-            (true, true, true) => go!(FORCE, FIELD, true),
-            (false, true, true) => go!(FORCE, FIELD, false),
-            (true, false, true) => go!(false, FIELD, true),
-            (false, false, true) => go!(false, FIELD, false),
-            (true, true, false) => go!(FORCE, false, true),
-            (false, true, false) => go!(FORCE, false, false),
-            (true, false, false) => go!(false, false, true),
-            (false, false, false) => go!(false, false, false),
+                };
+            }
+            match (wall, force_on, field_on) {
+                (true, true, true) => go!(FORCE, FIELD, true),
+                (false, true, true) => go!(FORCE, FIELD, false),
+                (true, false, true) => go!(false, FIELD, true),
+                (false, false, true) => go!(false, FIELD, false),
+                (true, true, false) => go!(FORCE, false, true),
+                (false, true, false) => go!(FORCE, false, false),
+                (true, false, false) => go!(false, false, true),
+                (false, false, false) => go!(false, false, false),
+            }
         };
-        (x..nx - 1).for_each(scalar);
+        scalar(0);
+        let mut x = 1;
+        while x + LANES < nx {
+            run(x);
+            x += LANES;
+        }
+        if pass == Pass::TwoArray {
+            // One chunk flush with the end, overlapping the previous one: recomputing a cell
+            // from the same inputs writes the same bits (the inputs are in the other array).
+            if x < nx - 1 {
+                run(nx - 1 - LANES);
+            }
+        } else {
+            // In place a cell's inputs are gone once it is written: no overlap.
+            (x..nx - 1).for_each(scalar);
+        }
         scalar(nx - 1);
     };
     // Small lattices run on the calling thread: waking the pool costs more than the work.
@@ -199,44 +208,6 @@ fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
         (0..rows).into_par_iter().with_min_len(4).for_each(body);
     }
 }
-
-/// The row kernels of one storage, instantiated from a module of their own. Codegen units
-/// follow modules, and `vector_row` (`#[inline]`) is copied into the unit of its caller, so
-/// the f64 and the f32 kernels are optimised in two units side by side instead of one after
-/// the other in this module's.
-macro_rules! row_kernels {
-    ($m:ident) => {
-        mod $m {
-            use super::{vector_row, Rates, Real, RowPtrs, Stored};
-            #[inline(never)]
-            #[allow(clippy::too_many_arguments)]
-            pub(super) fn row<
-                T: Stored,
-                const FORCE: bool,
-                const FIELD: bool,
-                const GUO: bool,
-                const WALL: bool,
-            >(
-                ptrs: &RowPtrs<T>,
-                row0: usize,
-                nx: usize,
-                overlap: bool,
-                fx: &[Real],
-                fy: &[Real],
-                fz: &[Real],
-                field: &[Real],
-                s_nu: Real,
-                rates: &Rates,
-            ) -> usize {
-                vector_row::<T, FORCE, FIELD, GUO, WALL>(
-                    ptrs, row0, nx, overlap, fx, fy, fz, field, s_nu, rates,
-                )
-            }
-        }
-    };
-}
-row_kernels!(wide_rows);
-row_kernels!(narrow_rows);
 
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
 /// `src[i] + x`, the destination of f*_j is `dst[j] + x`.
@@ -274,59 +245,6 @@ fn row_ptrs<T>(
         dst: dst_p,
         corr: rs.corr,
     }
-}
-
-/// The interior cells of one row from x = 1, `LANES` at a time; returns the first cell left
-/// to the scalar path. With `overlap` (two-array pass) the last chunk is placed flush with
-/// cell nx − 2, overlapping the previous one: recomputing a cell from the same inputs writes
-/// the same bits (the inputs are in the other array); in place a cell's inputs are gone once
-/// it is written, so there the remainder goes to the scalar path.
-///
-/// Chosen once per row (through `wide_rows`/`narrow_rows`): the vector kernel is compiled once
-/// per (storage, force, field, forcing, wall) instead of once per match arm of every `sweep`
-/// instance. Inlined into each arm it was 96 copies of the MRT kernel in one codegen unit,
-/// which LLVM optimised alone for about 110 s of the crate's 165 s release build here.
-#[inline]
-#[allow(clippy::too_many_arguments)]
-fn vector_row<
-    T: Stored,
-    const FORCE: bool,
-    const FIELD: bool,
-    const GUO: bool,
-    const WALL: bool,
->(
-    ptrs: &RowPtrs<T>,
-    row0: usize,
-    nx: usize,
-    overlap: bool,
-    fx: &[Real],
-    fy: &[Real],
-    fz: &[Real],
-    field: &[Real],
-    s_nu: Real,
-    rates: &Rates,
-) -> usize {
-    let mut x = 1;
-    while x + LANES < nx {
-        chunk::<T, FORCE, FIELD, GUO, WALL>(ptrs, row0 + x, x, fx, fy, fz, field, s_nu, rates);
-        x += LANES;
-    }
-    if overlap && x < nx - 1 {
-        let last = nx - 1 - LANES;
-        chunk::<T, FORCE, FIELD, GUO, WALL>(
-            ptrs,
-            row0 + last,
-            last,
-            fx,
-            fy,
-            fz,
-            field,
-            s_nu,
-            rates,
-        );
-        x = nx - 1;
-    }
-    x
 }
 
 #[inline(always)]
