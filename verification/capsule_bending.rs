@@ -9,8 +9,8 @@
 //! is steady from kt ≈ 1.5); D is compared across Eb at kt = 2. That Eb = 0 is the elastic case
 //! is asserted on the scenes (Eb = 0 written out resolves to the same scene as Eb left out, and
 //! a scene determines its run bitwise: `faults`, `capsule_restart`); until 2026-12-18 the Eb = 0
-//! run also went on to kt = 4 to meet the tradeoff case's 0.287, the same scene run twice. As in the elastic case the kernel width makes
-//! the capsule effectively larger and softer (an O(h/a) bias, +9.9 % on D at Eb = 0), but with
+//! run also went on to kt = 4 to meet the tradeoff case's 0.287, the same scene run twice. As
+//! in the elastic case the kernel width makes the capsule effectively larger and softer (an O(h/a) bias, +9.9 % on D at Eb = 0), but with
 //! bending the over-prediction measured here is only +1.9 % of Le 2010: part of the agreement
 //! is a cancellation of errors at this resolution, so the band is the measured error with a
 //! small margin, not evidence of convergence. Run time measured on this machine (one
@@ -35,16 +35,16 @@ fn scene(eb: Option<f64>, radius: f64, level: u32, tau: f64, kt: f64) -> String 
 
 struct Row {
     eb: f64,
-    /// D at the end of the run (for Eb = 0: at `kt_elastic`).
+    /// D at the run's last sample.
     d_end: f64,
-    /// D at `kt` (the end of the bending runs), for the comparison across Eb.
+    /// D interpolated at `kt`, for the comparison across Eb.
     d_at: f64,
     curve: Vec<(f64, f64)>,
 }
 
-/// Runs Eb = 0 to `kt_elastic` (the elastic case's duration) and Eb = 0.0375, 0.1 to `kt`
-/// (Le 2010 is steady from kt ≈ 1.5); plots them beside the three published curves.
-fn sweep(radius: f64, level: u32, tau: f64, kt: f64, kt_elastic: f64, tier: &str) -> Vec<Row> {
+/// Runs Eb = 0, 0.0375, 0.1 to `kt` (Le 2010 is steady from kt ≈ 1.5); plots them beside the
+/// three published curves.
+fn sweep(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<Row> {
     let mut plot = Plot::new(
         format!("Bending, Ca = 0.05: this code vs Le 2010 and others ({tier})"),
         "kt",
@@ -52,12 +52,11 @@ fn sweep(radius: f64, level: u32, tau: f64, kt: f64, kt_elastic: f64, tier: &str
     );
     let mut rows = Vec::new();
     for eb in [0.0, 0.0375, 0.1] {
-        let t = if eb == 0.0 { kt_elastic } else { kt };
-        let (_, samples) = run_scene(&scene(Some(eb), radius, level, tau, t), 0.05);
+        let (_, samples) = run_scene(&scene(Some(eb), radius, level, tau, kt), 0.05);
         let curve = d_curve(&samples);
         let d_end = curve.last().unwrap().1;
         let d_at = interp(&curve, kt);
-        eprintln!("{tier} Eb {eb}: D(kt={t}) = {d_end:.4}, D(kt={kt}) = {d_at:.4}");
+        eprintln!("{tier} Eb {eb}: D(end) = {d_end:.4}, D(kt={kt}) = {d_at:.4}");
         plot = plot.with(Series::line(format!("this code, Eb = {eb}"), curve.clone()));
         rows.push(Row {
             eb,
@@ -99,11 +98,11 @@ fn against_le2010(run: &[(f64, f64)]) -> (f64, f64, f64) {
 fn bending_capsule_quick() {
     // Eb = 0 written out is the same scene as Eb left out (the elastic case's scene).
     assert_eq!(
-        Scene::from_toml(&scene(Some(0.0), 6.0, 3, 1.5, 4.0)).unwrap(),
-        Scene::from_toml(&scene(None, 6.0, 3, 1.5, 4.0)).unwrap()
+        Scene::from_toml(&scene(Some(0.0), 6.0, 3, 1.5, 2.0)).unwrap(),
+        Scene::from_toml(&scene(None, 6.0, 3, 1.5, 2.0)).unwrap()
     );
     let t0 = std::time::Instant::now();
-    let rows = sweep(6.0, 3, 1.5, 2.0, 2.0, "quick");
+    let rows = sweep(6.0, 3, 1.5, 2.0, "quick");
     let (d_ref, diff, max_diff) = against_le2010(&rows[1].curve);
     eprintln!(
         "quick: Le 2010 {d_ref:.4}, D - Le {diff:+.4} (relative {:+.3}), max curve diff {max_diff:.4}, {:.1} s",
@@ -149,7 +148,7 @@ const MAX_CURVE_DIFF: f64 = 0.005;
 #[test]
 #[ignore = "full tier: the paper's resolution, about an hour per bending modulus"]
 fn bending_capsule_full() {
-    let rows = sweep(12.5, 4, 1.0, 5.0, 5.0, "full");
+    let rows = sweep(12.5, 4, 1.0, 5.0, "full");
     let (d_ref, diff, _) = against_le2010(&rows[1].curve);
     assert!(
         diff.abs() <= 0.01,

@@ -6,8 +6,9 @@
 //! threads ends in bitwise the same state and fits as in the ensemble (two members, the corners
 //! of V = 2 with the most physics on; `lbm_determinism` and `capsule_protocol` hold the thread
 //! count for every scene kind), and the report takes its rows in member order, whatever order
-//! the runs finish in (given another order, the fits move by round-off only: checked). Until 2026-12-18 the whole ensemble was
-//! run a second time serially, 9 more runs for the same two facts (a third of the case's time).
+//! the runs finish in (given another order, the fits move by round-off only: checked). Until
+//! 2026-12-18 the whole ensemble was run a second time serially, 9 more runs for the same two
+//! facts (a third of the case's time).
 //!
 //! Full tier: the paper's three ensembles, `capsule sweep scenes/sweeps/table1_*.toml`, with its
 //! report under `reports/` (see `reports/README.md`).
