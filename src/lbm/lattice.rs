@@ -571,7 +571,7 @@ impl Lattice {
             force_rows,
             field_rows: s_nu_rows,
         };
-        fn step_in<T: Stored>(
+        fn step_in<T: stream_collide::Passes>(
             inp: &Inputs,
             a: &mut Pops<T>,
             b: &mut Option<Pops<T>>,

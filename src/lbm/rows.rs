@@ -18,6 +18,7 @@ pub(crate) struct RowSources {
 
 /// Where row (y, z) pulls each population from (periodic wrap in y and z, bounce-back at
 /// walls), shared by the stream-collide passes and by [`super::Lattice::pre_collision`].
+#[inline]
 pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSources {
     let d = params.dims;
     let stride = population_stride(d);

@@ -59,17 +59,17 @@ pub(crate) struct Inputs<'a> {
 }
 
 #[derive(Clone, Copy)]
-struct Ptr<T>(*mut T);
+pub(crate) struct Ptr<T>(*mut T);
 // SAFETY: the passes touch each slot from one cell only (module docs), so threads working on
 // different rows never access the same element.
 unsafe impl<T> Send for Ptr<T> {}
 unsafe impl<T> Sync for Ptr<T> {}
 
 /// Two-array pass: reads `src`, writes `dst` (each `Q * stride` values).
-pub(crate) fn two_array<T: Stored>(inp: &Inputs, src: &[T], dst: &mut [T]) {
+pub(crate) fn two_array<T: Passes>(inp: &Inputs, src: &[T], dst: &mut [T]) {
     let len = Q * inp.stride;
     assert!(src.len() == len && dst.len() == len);
-    dispatch(
+    T::dispatch(
         inp,
         Pass::TwoArray,
         Ptr(src.as_ptr() as *mut T),
@@ -78,136 +78,169 @@ pub(crate) fn two_array<T: Stored>(inp: &Inputs, src: &[T], dst: &mut [T]) {
 }
 
 /// In-place pass (`Neighbour` or `Local`) on `a` (`Q * stride` values).
-pub(crate) fn in_place<T: Stored>(inp: &Inputs, pass: Pass, a: &mut [T]) {
+pub(crate) fn in_place<T: Passes>(inp: &Inputs, pass: Pass, a: &mut [T]) {
     assert!(a.len() == Q * inp.stride && pass != Pass::TwoArray);
     let p = Ptr(a.as_mut_ptr());
-    dispatch(inp, pass, p, p);
+    T::dispatch(inp, pass, p, p);
 }
 
-fn dispatch<T: Stored>(inp: &Inputs, pass: Pass, src: Ptr<T>, dst: Ptr<T>) {
-    let forcing = inp.params.forcing;
-    match (inp.force.is_some(), inp.field.is_some(), forcing) {
-        (false, false, _) => sweep::<T, false, false, false>(inp, pass, src, dst),
-        (false, true, _) => sweep::<T, false, true, false>(inp, pass, src, dst),
-        (true, false, Forcing::LallemandLuo) => sweep::<T, true, false, false>(inp, pass, src, dst),
-        (true, true, Forcing::LallemandLuo) => sweep::<T, true, true, false>(inp, pass, src, dst),
-        (true, false, Forcing::Guo) => sweep::<T, true, false, true>(inp, pass, src, dst),
-        (true, true, Forcing::Guo) => sweep::<T, true, true, true>(inp, pass, src, dst),
-    }
+/// The passes of one storage type. Each type's are compiled in a module of their own
+/// (`storage_passes!` below): codegen units follow modules, so LLVM optimises the f64 and
+/// the f32 kernels in two units side by side instead of one after the other. In one unit
+/// (the MRT kernel inlined into every match arm of every `sweep` instance) they were about
+/// 110 s of the library's 146 s release build on this machine, on one core.
+pub(crate) trait Passes: Stored {
+    /// Runs `pass` with the kernel variant the inputs need.
+    fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<Self>, dst: Ptr<Self>);
 }
 
-fn sweep<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool>(
-    inp: &Inputs,
-    pass: Pass,
-    src: Ptr<T>,
-    dst: Ptr<T>,
-) {
-    let params = inp.params;
-    let dims = params.dims;
-    let (n, s_nu, rates) = (inp.stride, inp.s_nu, params.rates);
-    let zero = [0.0; 0];
-    let (fx, fy, fz): (&[Real], &[Real], &[Real]) = match inp.force {
-        Some(f) => (&f[0], &f[1], &f[2]),
-        None => (&zero, &zero, &zero),
-    };
-    let field: &[Real] = inp.field.unwrap_or(&zero);
-    let nx = dims.nx;
-    let rows = dims.ny * dims.nz;
-    let body = |r: usize| {
-        let (src, dst) = (src, dst);
-        // Rows outside the force's support are swept force-free: the same arithmetic on a zero
-        // force, so the same bits, without reading the three force arrays.
-        let force_on = FORCE && inp.force_rows[r];
-        // Likewise rows whose rate field holds the uniform s_ν are swept with s_ν.
-        let field_on = FIELD && inp.field_rows[r];
-        let rs = &row_sources(params, r % dims.ny, r / dims.ny);
-        let row0 = r * nx;
-        let read_at = |i: usize, x: usize| match pass {
-            Pass::TwoArray | Pass::Neighbour => rs.at(i, x, nx),
-            Pass::Local => OPP[i] * n + row0 + x,
-        };
-        let write_at = |j: usize, x: usize| match pass {
-            Pass::TwoArray | Pass::Local => j * n + row0 + x,
-            Pass::Neighbour => rs.at(OPP[j], x, nx),
-        };
-        let scalar = |x: usize| {
-            let c = row0 + x;
-            let mut f = [0.0; Q];
-            for i in 0..Q {
-                let k = read_at(i, x);
-                debug_assert!(k < Q * n);
-                // SAFETY: k < Q * stride (row_sources stays inside the arrays) and the slot
-                // belongs to this cell only (module docs).
-                f[i] = T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i];
+/// `Passes` for storage type `$t` in module `$m`: the dispatch and the sweep, the same
+/// source for both types (only the module differs).
+macro_rules! storage_passes {
+    ($m:ident, $t:ty) => {
+        mod $m {
+            use super::*;
+
+            impl Passes for $t {
+                fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<$t>, dst: Ptr<$t>) {
+                    let forcing = inp.params.forcing;
+                    match (inp.force.is_some(), inp.field.is_some(), forcing) {
+                        (false, false, _) => sweep::<false, false, false>(inp, pass, src, dst),
+                        (false, true, _) => sweep::<false, true, false>(inp, pass, src, dst),
+                        (true, false, Forcing::LallemandLuo) => {
+                            sweep::<true, false, false>(inp, pass, src, dst)
+                        }
+                        (true, true, Forcing::LallemandLuo) => {
+                            sweep::<true, true, false>(inp, pass, src, dst)
+                        }
+                        (true, false, Forcing::Guo) => {
+                            sweep::<true, false, true>(inp, pass, src, dst)
+                        }
+                        (true, true, Forcing::Guo) => {
+                            sweep::<true, true, true>(inp, pass, src, dst)
+                        }
+                    }
+                }
             }
-            let force = if force_on {
-                [fx[c], fy[c], fz[c]]
-            } else {
-                [0.0; 3]
-            };
-            let s = if field_on { field[c] } else { s_nu };
-            collide::<Real, GUO>(&mut f, force, s, &rates);
-            for (j, v) in f.iter().enumerate() {
-                let k = write_at(j, x);
-                debug_assert!(k < Q * n);
-                // SAFETY: as for the reads: in bounds, and this cell's slot.
-                unsafe { *dst.0.add(k) = T::store(*v, W[j]) };
-            }
-        };
-        if nx < LANES + 2 {
-            (0..nx).for_each(scalar);
-            return;
-        }
-        // Cells 1..nx-1 need no wrap in x. The source of population i for cell x of the row is
-        // `src[i] + x`, the destination of f*_j is `dst[j] + x`.
-        let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
-        let wall = rs.corr.iter().any(|c| *c != 0.0);
-        let run = |x: usize| {
-            let c = row0 + x;
-            macro_rules! go {
-                ($force:expr, $field:expr, $wall:expr) => {
-                    chunk::<T, $force, $field, GUO, $wall>(
-                        &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                    )
+
+            fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(
+                inp: &Inputs,
+                pass: Pass,
+                src: Ptr<$t>,
+                dst: Ptr<$t>,
+            ) {
+                type T = $t;
+                let params = inp.params;
+                let dims = params.dims;
+                let (n, s_nu, rates) = (inp.stride, inp.s_nu, params.rates);
+                let zero = [0.0; 0];
+                let (fx, fy, fz): (&[Real], &[Real], &[Real]) = match inp.force {
+                    Some(f) => (&f[0], &f[1], &f[2]),
+                    None => (&zero, &zero, &zero),
                 };
+                let field: &[Real] = inp.field.unwrap_or(&zero);
+                let nx = dims.nx;
+                let rows = dims.ny * dims.nz;
+                let body = |r: usize| {
+                    let (src, dst) = (src, dst);
+                    // Rows outside the force's support are swept force-free: the same arithmetic on a zero
+                    // force, so the same bits, without reading the three force arrays.
+                    let force_on = FORCE && inp.force_rows[r];
+                    // Likewise rows whose rate field holds the uniform s_ν are swept with s_ν.
+                    let field_on = FIELD && inp.field_rows[r];
+                    let rs = &row_sources(params, r % dims.ny, r / dims.ny);
+                    let row0 = r * nx;
+                    let read_at = |i: usize, x: usize| match pass {
+                        Pass::TwoArray | Pass::Neighbour => rs.at(i, x, nx),
+                        Pass::Local => OPP[i] * n + row0 + x,
+                    };
+                    let write_at = |j: usize, x: usize| match pass {
+                        Pass::TwoArray | Pass::Local => j * n + row0 + x,
+                        Pass::Neighbour => rs.at(OPP[j], x, nx),
+                    };
+                    let scalar = |x: usize| {
+                        let c = row0 + x;
+                        let mut f = [0.0; Q];
+                        for i in 0..Q {
+                            let k = read_at(i, x);
+                            debug_assert!(k < Q * n);
+                            // SAFETY: k < Q * stride (row_sources stays inside the arrays) and the slot
+                            // belongs to this cell only (module docs).
+                            f[i] = T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i];
+                        }
+                        let force = if force_on {
+                            [fx[c], fy[c], fz[c]]
+                        } else {
+                            [0.0; 3]
+                        };
+                        let s = if field_on { field[c] } else { s_nu };
+                        collide::<Real, GUO>(&mut f, force, s, &rates);
+                        for (j, v) in f.iter().enumerate() {
+                            let k = write_at(j, x);
+                            debug_assert!(k < Q * n);
+                            // SAFETY: as for the reads: in bounds, and this cell's slot.
+                            unsafe { *dst.0.add(k) = T::store(*v, W[j]) };
+                        }
+                    };
+                    if nx < LANES + 2 {
+                        (0..nx).for_each(scalar);
+                        return;
+                    }
+                    // Cells 1..nx-1 need no wrap in x. The source of population i for cell x of the row is
+                    // `src[i] + x`, the destination of f*_j is `dst[j] + x`.
+                    let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
+                    let wall = rs.corr.iter().any(|c| *c != 0.0);
+                    let run = |x: usize| {
+                        let c = row0 + x;
+                        macro_rules! go {
+                            ($force:expr, $field:expr, $wall:expr) => {
+                                chunk::<T, $force, $field, GUO, $wall>(
+                                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
+                                )
+                            };
+                        }
+                        match (wall, force_on, field_on) {
+                            (true, true, true) => go!(FORCE, FIELD, true),
+                            (false, true, true) => go!(FORCE, FIELD, false),
+                            (true, false, true) => go!(false, FIELD, true),
+                            (false, false, true) => go!(false, FIELD, false),
+                            (true, true, false) => go!(FORCE, false, true),
+                            (false, true, false) => go!(FORCE, false, false),
+                            (true, false, false) => go!(false, false, true),
+                            (false, false, false) => go!(false, false, false),
+                        }
+                    };
+                    scalar(0);
+                    let mut x = 1;
+                    while x + LANES < nx {
+                        run(x);
+                        x += LANES;
+                    }
+                    if pass == Pass::TwoArray {
+                        // One chunk flush with the end, overlapping the previous one: recomputing a cell
+                        // from the same inputs writes the same bits (the inputs are in the other array).
+                        if x < nx - 1 {
+                            run(nx - 1 - LANES);
+                        }
+                    } else {
+                        // In place a cell's inputs are gone once it is written: no overlap.
+                        (x..nx - 1).for_each(scalar);
+                    }
+                    scalar(nx - 1);
+                };
+                // Small lattices run on the calling thread: waking the pool costs more than the work.
+                // Either way each row is computed the same, so the result does not depend on it.
+                if dims.cells() < PARALLEL_MIN_CELLS {
+                    (0..rows).for_each(body);
+                } else {
+                    (0..rows).into_par_iter().with_min_len(4).for_each(body);
+                }
             }
-            match (wall, force_on, field_on) {
-                (true, true, true) => go!(FORCE, FIELD, true),
-                (false, true, true) => go!(FORCE, FIELD, false),
-                (true, false, true) => go!(false, FIELD, true),
-                (false, false, true) => go!(false, FIELD, false),
-                (true, true, false) => go!(FORCE, false, true),
-                (false, true, false) => go!(FORCE, false, false),
-                (true, false, false) => go!(false, false, true),
-                (false, false, false) => go!(false, false, false),
-            }
-        };
-        scalar(0);
-        let mut x = 1;
-        while x + LANES < nx {
-            run(x);
-            x += LANES;
         }
-        if pass == Pass::TwoArray {
-            // One chunk flush with the end, overlapping the previous one: recomputing a cell
-            // from the same inputs writes the same bits (the inputs are in the other array).
-            if x < nx - 1 {
-                run(nx - 1 - LANES);
-            }
-        } else {
-            // In place a cell's inputs are gone once it is written: no overlap.
-            (x..nx - 1).for_each(scalar);
-        }
-        scalar(nx - 1);
     };
-    // Small lattices run on the calling thread: waking the pool costs more than the work.
-    // Either way each row is computed the same, so the result does not depend on it.
-    if dims.cells() < PARALLEL_MIN_CELLS {
-        (0..rows).for_each(body);
-    } else {
-        (0..rows).into_par_iter().with_min_len(4).for_each(body);
-    }
 }
+storage_passes!(wide, f64);
+storage_passes!(narrow, f32);
 
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
 /// `src[i] + x`, the destination of f*_j is `dst[j] + x`.
@@ -217,6 +250,7 @@ struct RowPtrs<T> {
     corr: [Real; Q],
 }
 
+#[inline]
 fn row_ptrs<T>(
     pass: Pass,
     rs: &RowSources,
