@@ -42,7 +42,19 @@ fn couette_run(
     }
     let mut lat = Lattice::new(p).unwrap();
     lat.force_mut();
-    let (steps, _) = run_to_steady(&mut lat, 500, 1e-17 * uw, 400_000);
+    // The f64 runs start from the line at equilibrium: the problem is linear and its steady state
+    // unique, so the start cannot change it, and only the non-equilibrium parts and the scheme's
+    // own deviation from the line have to settle, not the diffusive start-up of the whole
+    // profile (30 e-folds of its slowest mode, 2.3e5 steps at tau = 0.51). The f32 runs start
+    // from rest, the harder path for the storage round-off (measured below).
+    if precision == Precision::F64 {
+        lat.set_equilibrium(|_, y, _| (1.0, [couette(node_y(y), k, ny as f64), 0.0, 0.0]));
+    }
+    // Steady: the column changes by less than 1e-14 u_w in 500 steps (about 100 ulps of u; a
+    // stop at 1e-17 u_w was below round-off, so every run went to the step cap, 4e5 steps). A
+    // steady state δ away from the line could not stop here: from the line the slowest mode
+    // moves by about δ/16 in 500 steps at tau = 0.51, so the stop bounds δ by 2e-13 u_w.
+    let (steps, _) = run_to_steady(&mut lat, 500, 1e-14 * uw, 400_000);
     let (rho, uf) = lat.macroscopic();
     let d = lat.dims();
     let mut err: f64 = 0.0;
@@ -71,7 +83,8 @@ fn couette_is_exact_at_the_nodes_when_s_e_is_viscous() {
     for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
         for tau in [0.51, 0.6, 1.0, 2.0, 10.0] {
             let (err, steps, u) = couette_run(tau, k, ny, forcing, true, Precision::F64);
-            // Measured: at most ~4e-15 over all τ and both schemes; the bound is the issue's.
+            // Measured: at most 1.6e-14 (tau 0.51; 4e-15 elsewhere) over all τ and both schemes,
+            // 500 steps from the line; the bound is the issue's.
             assert!(
                 err <= 1e-12,
                 "{forcing:?} tau {tau}: relative error {err:e} after {steps} steps"
