@@ -193,7 +193,9 @@ fn main() {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
     }
     let cli = Cli::parse();
-    let res = match cli.cmd {
+    // Every command on a rayon worker (`on_pool`): the step's parallel loops are then split by
+    // a thread that takes part in them, not handed over from this one at every loop.
+    let res = run::on_pool(move || match cli.cmd {
         Cmd::Check {
             scene,
             time_steps,
@@ -333,7 +335,7 @@ fn main() {
             tau,
             forcing,
         } => capsule_lbm::app::poiseuille::demo(out, width, tau, &forcing),
-    };
+    });
     if let Err(e) = res {
         eprintln!("error: {e}");
         std::process::exit(1);
