@@ -28,8 +28,21 @@ pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSour
         shift: [0; Q],
         corr: [0.0; Q],
     };
+    // |c_i| <= 1: one conditional add or subtract wraps, where `rem_euclid` divided (two
+    // integer divisions per population and row, at every step: 8 % of a one-thread run at
+    // a = 4 went here).
+    let wrap = |v: isize, n: usize| -> usize {
+        let n = n as isize;
+        (if v < 0 {
+            v + n
+        } else if v >= n {
+            v - n
+        } else {
+            v
+        }) as usize
+    };
     for i in 0..Q {
-        let zs = (z as isize - C[i][2] as isize).rem_euclid(d.nz as isize) as usize;
+        let zs = wrap(z as isize - C[i][2] as isize, d.nz);
         let ys = y as isize - C[i][1] as isize;
         let wall = match params.boundary {
             Boundary::Periodic => None,
@@ -45,7 +58,7 @@ pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSour
         };
         match wall {
             None => {
-                let ys = ys.rem_euclid(d.ny as isize) as usize;
+                let ys = wrap(ys, d.ny);
                 rs.base[i] = idx(i, d.cell(0, ys, zs));
                 rs.shift[i] = C[i][0] as isize;
             }
