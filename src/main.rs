@@ -181,6 +181,19 @@ enum Cmd {
     },
 }
 
+/// Runs `f` on a worker of a rayon pool of the default size (`RAYON_NUM_THREADS`, else the
+/// cores), so that the step's parallel loops are split by a thread that takes part in them
+/// instead of being handed from the main thread to the pool and waited for at every loop: on
+/// one thread (a = 4, V = 2, 4480 steps) that hand-over was about a fifth of the run's profile
+/// (waking the worker, futex waits). The result does not depend on it: the split is the same
+/// and every loop is thread-count independent.
+fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
+    match rayon::ThreadPoolBuilder::new().build() {
+        Ok(pool) => pool.install(f),
+        Err(_) => f(),
+    }
+}
+
 fn main() {
     // Arrays of 1 MiB and more always get their own mapping, returned to the kernel when
     // freed. glibc's default threshold rises to 32 MiB after the first large free, after which
@@ -193,9 +206,7 @@ fn main() {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
     }
     let cli = Cli::parse();
-    // Every command on a rayon worker (`on_pool`): the step's parallel loops are then split by
-    // a thread that takes part in them, not handed over from this one at every loop.
-    let res = run::on_pool(move || match cli.cmd {
+    let res = on_pool(move || match cli.cmd {
         Cmd::Check {
             scene,
             time_steps,

@@ -322,42 +322,9 @@ impl Observer for StopAfter {
     }
 }
 
-/// The run loop with the run folder's observers, on a rayon worker thread ([`on_pool`]).
-fn drive(
-    sim: Simulation,
-    ts: TimeSeries,
-    samples: Vec<Sample>,
-    secs0: f64,
-    out: &Path,
-    opts: &RunOptions,
-) -> Result<PathBuf, RunError> {
-    on_pool(move || drive_here(sim, ts, samples, secs0, out, opts))
-}
-
-/// Runs `f` on a rayon worker. Called from outside any pool (the `capsule` binary's main
-/// thread) it builds a pool of the global pool's size (`RAYON_NUM_THREADS`, else the cores)
-/// and runs `f` on one of its threads, so that the step's parallel loops are split by a
-/// worker that takes part in them, instead of being handed from the main thread to the pool
-/// and waited for at every loop: on one thread (a = 4, V = 2, 4480 steps) that hand-over was
-/// about a fifth of the run's profile (waking the worker, futex waits). Inside a pool (an
-/// ensemble member, a test's one-thread pool) `f` runs where it is. The result does not
-/// depend on it: the split is the same and every loop is thread-count independent.
-pub fn on_pool<R: Send>(f: impl FnOnce() -> R + Send) -> R {
-    if rayon::current_thread_index().is_some() {
-        return f();
-    }
-    match rayon::ThreadPoolBuilder::new()
-        .num_threads(rayon::current_num_threads())
-        .build()
-    {
-        Ok(pool) => pool.install(f),
-        Err(_) => f(),
-    }
-}
-
 /// The run loop with the run folder's observers, in this order after each step: time
 /// series, stability, checkpoint, ParaView, progress; then the summary and the plot.
-fn drive_here(
+fn drive(
     mut sim: Simulation,
     mut ts: TimeSeries,
     mut samples: Vec<Sample>,

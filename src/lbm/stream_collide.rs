@@ -88,7 +88,7 @@ pub(crate) fn in_place<T: Passes>(inp: &Inputs, pass: Pass, a: &mut [T]) {
 /// (`storage_passes!` below): codegen units follow modules, so LLVM optimises the f64 and
 /// the f32 kernels in two units side by side instead of one after the other. In one unit
 /// (the MRT kernel inlined into every match arm of every `sweep` instance) they were about
-/// 110 s of the library's 146 s release build on this machine, on one core.
+/// 96 s of the library's 146 s release build on this machine, on one core.
 pub(crate) trait Passes: Stored {
     /// Runs `pass` with the kernel variant the inputs need.
     fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<Self>, dst: Ptr<Self>);
@@ -143,8 +143,8 @@ macro_rules! storage_passes {
                 let rows = dims.ny * dims.nz;
                 let body = |r: usize| {
                     let (src, dst) = (src, dst);
-                    // Rows outside the force's support are swept force-free: the same arithmetic on a zero
-                    // force, so the same bits, without reading the three force arrays.
+                    // Rows outside the force's support are swept force-free: the same arithmetic
+                    // on a zero force, so the same bits, without reading the three force arrays.
                     let force_on = FORCE && inp.force_rows[r];
                     // Likewise rows whose rate field holds the uniform s_ν are swept with s_ν.
                     let field_on = FIELD && inp.field_rows[r];
@@ -164,8 +164,8 @@ macro_rules! storage_passes {
                         for i in 0..Q {
                             let k = read_at(i, x);
                             debug_assert!(k < Q * n);
-                            // SAFETY: k < Q * stride (row_sources stays inside the arrays) and the slot
-                            // belongs to this cell only (module docs).
+                            // SAFETY: k < Q * stride (row_sources stays inside the arrays) and
+                            // the slot belongs to this cell only (module docs).
                             f[i] = T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i];
                         }
                         let force = if force_on {
@@ -186,8 +186,8 @@ macro_rules! storage_passes {
                         (0..nx).for_each(scalar);
                         return;
                     }
-                    // Cells 1..nx-1 need no wrap in x. The source of population i for cell x of the row is
-                    // `src[i] + x`, the destination of f*_j is `dst[j] + x`.
+                    // Cells 1..nx-1 need no wrap in x. The source of population i for cell x of
+                    // the row is `src[i] + x`, the destination of f*_j is `dst[j] + x`.
                     let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
                     let wall = rs.corr.iter().any(|c| *c != 0.0);
                     let run = |x: usize| {
@@ -217,8 +217,9 @@ macro_rules! storage_passes {
                         x += LANES;
                     }
                     if pass == Pass::TwoArray {
-                        // One chunk flush with the end, overlapping the previous one: recomputing a cell
-                        // from the same inputs writes the same bits (the inputs are in the other array).
+                        // One chunk flush with the end, overlapping the previous one: recomputing
+                        // a cell from the same inputs writes the same bits (the inputs are in the
+                        // other array).
                         if x < nx - 1 {
                             run(nx - 1 - LANES);
                         }
@@ -228,8 +229,9 @@ macro_rules! storage_passes {
                     }
                     scalar(nx - 1);
                 };
-                // Small lattices run on the calling thread: waking the pool costs more than the work.
-                // Either way each row is computed the same, so the result does not depend on it.
+                // Small lattices run on the calling thread: waking the pool costs more than the
+                // work. Either way each row is computed the same, so the result does not depend
+                // on it.
                 if dims.cells() < PARALLEL_MIN_CELLS {
                     (0..rows).for_each(body);
                 } else {
