@@ -34,7 +34,9 @@ enum Cmd {
     },
     /// Reports: `convergence` (paper Fig. 3: mesh and lattice studies), `tradeoff` (the
     /// speed-accuracy map `check` reads), `extremes` (the corners of the parameter space:
-    /// complete or refused by `check`); each at `--tier quick` or `full`.
+    /// complete or refused by `check`), `hydrodynamic_radius` (the immersed boundary's
+    /// length scale), `bias` (the error budget of D against R&P 1998), `ladders` (resolution
+    /// ladders with observed orders and GCIs); each at `--tier quick` or `full`.
     Report {
         /// Which report.
         what: Report,
@@ -141,6 +143,13 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Draws a run's D_xy(kt) figure (`d_xy.svg`, with the fits of eqs. 4.1-4.2) again from
+    /// its folder's `scene.toml` and `timeseries.csv`, in the current plotting style; runs
+    /// nothing.
+    Replot {
+        /// The run's output folder.
+        dir: PathBuf,
+    },
     /// Validates a scene and prints the derived lattice parameters and the cost of the run.
     Check {
         /// Scene file (TOML; see `capsule_lbm::scene` for every key).
@@ -238,6 +247,9 @@ fn main() {
             replot: true,
             ..
         } => replot(what, out),
+        Cmd::Replot { dir } => run::replot(&dir)
+            .map(|plot| println!("plot: {}", plot.display()))
+            .map_err(|e| e.to_string()),
         Cmd::Resume { dir, quiet } => {
             let opts = RunOptions {
                 quiet,

@@ -1,7 +1,8 @@
 //! The tool as a new user meets it: `capsule check` finds its speed–accuracy map wherever it
 //! is run and says which map it used; the help lists every report; `run` refuses a folder
 //! that holds other files or a run of another scene, naming it and changing nothing;
-//! `resume` on a folder without a run says so in words. Each check runs the binary and
+//! `resume` on a folder without a run says so in words; `replot` draws a run's figure again from
+//! its folder, byte for byte. Each check runs the binary and
 //! asserts the exit code and the words of its message (exact contracts, no tolerances).
 
 use std::ffi::OsStr;
@@ -166,4 +167,28 @@ fn resume_without_a_run_says_so() {
     let (code, _, err) = capsule(&d, &["resume", "missing"]);
     assert_eq!(code, Some(1), "{err}");
     assert!(err.contains("missing is not a folder"), "{err}");
+}
+
+#[test]
+fn replot_draws_the_runs_figure_again_from_its_folder() {
+    let d = case_dir("replot");
+    let scene = SCENE.replace("recovery_kt = 0.0", "recovery_kt = 0.02");
+    std::fs::write(d.join("s.toml"), scene).unwrap();
+    let (code, _, err) = capsule(&d, &["run", "s.toml", "--out", "r", "--quiet"]);
+    assert_eq!(code, Some(0), "{err}");
+    let drawn = std::fs::read(d.join("r/d_xy.svg")).unwrap();
+    std::fs::remove_file(d.join("r/d_xy.svg")).unwrap();
+    // From scene.toml and timeseries.csv alone: the same figure, byte for byte (the time
+    // series holds every sample at full precision, so the fits are the run's).
+    let (code, out, err) = capsule(&d, &["replot", "r"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("d_xy.svg"), "{out}");
+    assert_eq!(std::fs::read(d.join("r/d_xy.svg")).unwrap(), drawn);
+    std::fs::create_dir_all(d.join("empty")).unwrap();
+    let (code, _, err) = capsule(&d, &["replot", "empty"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(
+        err.contains("scene.toml") && err.contains("not a run folder"),
+        "{err}"
+    );
 }

@@ -484,23 +484,16 @@ fn write_summary(
     // The populations' bytes are hashed as they are read, never held a second time.
     let fingerprint = io::digest_then_reals(&[&pos, &hist], &sim.lattice().populations());
     // Eqs. 4.1-4.2: response over the shear phase, recovery from the stop (times in kt).
-    let stop_kt = stop.kt;
-    let shear: Vec<&Sample> = samples
-        .iter()
-        .filter(|s| s.step <= sim.units().steps_shear)
-        .collect();
-    let rec: Vec<&Sample> = samples
-        .iter()
-        .filter(|s| s.step >= sim.units().steps_shear && sim.units().steps_recovery > 0)
-        .collect();
-    let response = fits::response(
-        &shear.iter().map(|s| s.kt).collect::<Vec<_>>(),
-        &shear.iter().map(|s| s.d_xy).collect::<Vec<_>>(),
-    );
-    let recovery = fits::recovery(
-        &rec.iter().map(|s| s.kt - stop_kt).collect::<Vec<_>>(),
-        &rec.iter().map(|s| s.d_xy).collect::<Vec<_>>(),
-    );
+    let curve = Curve {
+        kt: samples.iter().map(|s| s.kt).collect(),
+        d_xy: samples.iter().map(|s| s.d_xy).collect(),
+        n_shear: samples
+            .iter()
+            .filter(|s| s.step <= sim.units().steps_shear)
+            .count(),
+        recovery: sim.units().steps_recovery > 0,
+    };
+    let (response, recovery) = curve.fits();
     let p = &sim.scene().physics;
     // τ_e = V μ_a a / E_s and τ_b = V μ_a a³ / E_B, in kt units: k τ_e = V Ca.
     let k_tau_e = p.v * p.ca;
@@ -539,28 +532,93 @@ fn write_summary(
             "peak_resident_bytes": super::resources::self_status_bytes("VmHWM"),
         },
     });
-    let sc = sim.scene();
-    let end_kt = samples.last().map_or(stop_kt, |s| s.kt);
+    d_xy_plot(sim.scene(), &curve, &response, &recovery)
+        .write_svg(&RunFolder::new(out).plot())
+        .map_err(RunError::Output)?;
+    io::atomic_write(
+        &RunFolder::new(out).summary(),
+        serde_json::to_string_pretty(&summary)
+            .map_err(out_err)?
+            .as_bytes(),
+    )
+    .map_err(out_err)?;
+    Ok(())
+}
+
+/// A run's D_xy(kt) in sample order: the samples through the stop of the shear (the stop is
+/// the last of them, `n_shear` ≥ 1) and, when the scene has a recovery phase, the rest.
+struct Curve {
+    kt: Vec<Real>,
+    d_xy: Vec<Real>,
+    n_shear: usize,
+    recovery: bool,
+}
+
+impl Curve {
+    fn stop_kt(&self) -> Real {
+        self.kt[self.n_shear - 1]
+    }
+    /// Eq. 4.1 over the shear samples (through the stop) and eq. 4.2 over the recovery samples
+    /// (from the stop, times from it).
+    fn fits(
+        &self,
+    ) -> (
+        Result<fits::ExpFit, fits::FitError>,
+        Result<fits::ExpFit, fits::FitError>,
+    ) {
+        let n = self.n_shear;
+        let response = fits::response(&self.kt[..n], &self.d_xy[..n]);
+        let (t0, rec) = (self.stop_kt(), if self.recovery { n - 1 } else { self.kt.len() });
+        let recovery = fits::recovery(
+            &self.kt[rec..].iter().map(|t| t - t0).collect::<Vec<_>>(),
+            &self.d_xy[rec..],
+        );
+        (response, recovery)
+    }
+}
+
+/// The run's figure, `d_xy.svg`: D_xy against kt with the fits of eqs. 4.1-4.2 (dashed), the
+/// stop of the shear, and the published curve of the same physics where there is one.
+fn d_xy_plot(
+    sc: &Scene,
+    c: &Curve,
+    response: &Result<fits::ExpFit, fits::FitError>,
+    recovery: &Result<fits::ExpFit, fits::FitError>,
+) -> Plot {
+    let stop_kt = c.stop_kt();
+    let end_kt = c.kt.last().copied().unwrap_or(stop_kt);
+    let p = &sc.physics;
     let mut plot = Plot::new(
         format!(
             "Taylor deformation D_xy against strain kt: Ca = {}, V = {}, η = {}, Eb = {}",
-            sc.physics.ca, sc.physics.v, sc.physics.eta, sc.physics.eb
+            p.ca, p.v, p.eta, p.eb
         ),
         "strain kt",
         "D_xy",
     )
     .caption(format!(
-        "{}; shear to kt = {}, then recovery; fits: eqs. 4.1-4.2 (dashed)",
+        "{}; shear to kt = {}{}; fits: eqs. 4.1-4.2 (dashed)",
         crate::report::plot::resolution(
             sc.capsule.radius,
             20 * 4u64.pow(sc.capsule.mesh_level),
             sc.numerics.tau
         ),
-        crate::report::plot::tick(stop_kt)
+        crate::report::plot::tick(stop_kt),
+        if c.recovery {
+            ", then recovery"
+        } else {
+            " (no recovery phase)"
+        }
     ))
     .x_range(0.0, end_kt.max(stop_kt))
-    .with(Series::line("this run", samples.iter().map(|s| (s.kt, s.d_xy)).collect()).color(0));
-    if sim.units().steps_recovery > 0 {
+    .with(
+        Series::line(
+            "this run",
+            c.kt.iter().copied().zip(c.d_xy.iter().copied()).collect(),
+        )
+        .color(0),
+    );
+    if c.recovery {
         plot = plot.vline(
             stop_kt,
             format!(
@@ -569,24 +627,25 @@ fn write_summary(
             ),
         );
     }
-    if let Ok(f) = &response {
+    if let Ok(f) = response {
         plot = plot.with(
             Series::fit(
                 format!("response fit (eq. 4.1): kτ_s = {:.3}", f.tau),
-                shear
+                c.kt[..c.n_shear]
                     .iter()
-                    .map(|s| (s.kt, f.amplitude * (1.0 - (-s.kt / f.tau).exp())))
+                    .map(|&t| (t, f.amplitude * (1.0 - (-t / f.tau).exp())))
                     .collect(),
             )
             .color(1),
         );
     }
-    if let (Ok(f), true) = (&recovery, sim.units().steps_recovery > 0) {
+    if let (Ok(f), true) = (recovery, c.recovery) {
         plot = plot.with(
             Series::fit(
                 format!("recovery fit (eq. 4.2): kτ_r = {:.3}", f.tau),
-                rec.iter()
-                    .map(|s| (s.kt, f.amplitude * (-(s.kt - stop_kt) / f.tau).exp()))
+                c.kt[c.n_shear - 1..]
+                    .iter()
+                    .map(|&t| (t, f.amplitude * (-(t - stop_kt) / f.tau).exp()))
                     .collect(),
             )
             .color(2),
@@ -606,16 +665,44 @@ fn write_summary(
             .marker(crate::report::plot::Marker::Circle),
         );
     }
-    plot.write_svg(&RunFolder::new(out).plot())
+    plot
+}
+
+/// `capsule replot DIR`: draws a run's `d_xy.svg` again from its folder (`scene.toml` and
+/// `timeseries.csv`) in the current plotting style, running nothing. The fits are those of the
+/// finished run, bit for bit: the time series holds every sample at full precision.
+pub fn replot(out: &Path) -> Result<PathBuf, RunError> {
+    let folder = RunFolder::new(out);
+    let text = std::fs::read_to_string(folder.scene()).map_err(|e| {
+        RunError::Output(format!(
+            "{}: {e} (not a run folder: `capsule run` writes scene.toml there)",
+            folder.scene().display()
+        ))
+    })?;
+    let scene = Scene::from_toml(&text)
+        .map_err(|e| RunError::Output(format!("{}: {e}", folder.scene().display())))?;
+    let units = scene
+        .lattice_units()
+        .map_err(|e| RunError::Output(format!("{}: {e}", folder.scene().display())))?;
+    let rows = folder.read_history();
+    let n_shear = rows.iter().take_while(|r| r.shear).count();
+    if n_shear == 0 {
+        return Err(RunError::Output(format!(
+            "{}: no readable sample of the shear phase",
+            folder.timeseries().display()
+        )));
+    }
+    let curve = Curve {
+        kt: rows.iter().map(|r| r.kt).collect(),
+        d_xy: rows.iter().map(|r| r.d_xy).collect(),
+        n_shear,
+        recovery: units.steps_recovery > 0,
+    };
+    let (response, recovery) = curve.fits();
+    d_xy_plot(&scene, &curve, &response, &recovery)
+        .write_svg(&folder.plot())
         .map_err(RunError::Output)?;
-    io::atomic_write(
-        &RunFolder::new(out).summary(),
-        serde_json::to_string_pretty(&summary)
-            .map_err(out_err)?
-            .as_bytes(),
-    )
-    .map_err(out_err)?;
-    Ok(())
+    Ok(folder.plot())
 }
 
 /// A progress bar with ETA and MLUPS on a terminal, log lines every 5 % otherwise.
