@@ -568,7 +568,10 @@ impl Curve {
     ) {
         let n = self.n_shear;
         let response = fits::response(&self.kt[..n], &self.d_xy[..n]);
-        let (t0, rec) = (self.stop_kt(), if self.recovery { n - 1 } else { self.kt.len() });
+        let (t0, rec) = (
+            self.stop_kt(),
+            if self.recovery { n - 1 } else { self.kt.len() },
+        );
         let recovery = fits::recovery(
             &self.kt[rec..].iter().map(|t| t - t0).collect::<Vec<_>>(),
             &self.d_xy[rec..],
