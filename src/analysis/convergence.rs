@@ -34,6 +34,14 @@ pub fn richardson(h: [Real; 3], d: [Real; 3]) -> Option<Richardson> {
     })
 }
 
+/// Richardson's extrapolation from two resolutions at an order known from elsewhere: with
+/// D(h) = D∞ + C h^p through (h1, d1), (h2, d2), h1 > h2 > 0, D∞ = d2 + (d2 − d1)/((h1/h2)^p − 1).
+/// Used where only two resolutions are affordable (the Table 1 ensembles) and the order comes
+/// from a ladder of three or more.
+pub fn richardson_at_order(h: [Real; 2], d: [Real; 2], p: Real) -> Real {
+    d[1] + (d[1] - d[0]) / ((h[0] / h[1]).powf(p) - 1.0)
+}
+
 /// A root of `f` in [lo, hi] by 200 bisections (to the last bit of any bracket this code
 /// uses): the midpoint of the final bracket. `None` where f has the same sign at both ends.
 pub(crate) fn bisect(f: impl Fn(Real) -> Real, lo: Real, hi: Real) -> Option<Real> {
@@ -146,6 +154,17 @@ pub fn gci(h: [Real; 3], phi: [Real; 3]) -> Option<Gci> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn two_level_extrapolation_at_the_true_order_is_exact() {
+        let law = |h: Real| 0.4 + 0.9 * h * h;
+        let (h1, h2) = (1.0 / 5.0, 1.0 / 8.0);
+        let x = richardson_at_order([h1, h2], [law(h1), law(h2)], 2.0);
+        assert!((x - 0.4).abs() < 1e-15, "{x}");
+        // At a wrong order it moves toward (p too large) or past (too small) the finer value.
+        let x1 = richardson_at_order([h1, h2], [law(h1), law(h2)], 1.0);
+        assert!(x1 < 0.4 && x1 < law(h2));
+    }
 
     #[test]
     fn richardson_recovers_a_known_law() {

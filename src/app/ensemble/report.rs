@@ -8,6 +8,7 @@
 //! with the reason and left out of the bilinear fit; an ensemble of fewer than four fitted runs,
 //! or one where V or η does not vary, gets a message instead of coefficients.
 
+use crate::analysis::convergence::richardson_at_order;
 use crate::analysis::fits::{self, Bilinear};
 use crate::io::{HistoryRow, RunFolder};
 use crate::report::plot::{self, Marker, Plot, Series};
@@ -510,7 +511,7 @@ pub fn write(
             let _ = writeln!(md, "- FAILED {}: {e}", r.label);
         }
     }
-    table1_section(&mut md, ens);
+    table1_section(&mut md, rows, ens);
     for (gi, e) in ens.iter().enumerate() {
         ensemble_section(&mut md, out, rows, twins, gi, e)?;
     }
@@ -596,9 +597,159 @@ fn write_runs_csv(out: &Path, rows: &[Row], twins: &[(Twin, Row)]) -> Result<(),
     Ok(())
 }
 
+/// The order in 1/a at which the Table 1 coefficients are extrapolated in the radius: the
+/// observed order of kτ_r of the corrected elastic capsule, 2.00 through a = 6, 8, 10
+/// (`reports/ladders/`, the one time of the ensembles with a measured ladder that far). The
+/// report also gives the limit at order 1, so a reader sees how much the assumed order moves it.
+pub(crate) const RADIUS_ORDER: Real = 2.0;
+
+/// One coefficient of Table 1 extrapolated in the radius from the two largest radii of
+/// ensembles that differ only in a.
+#[derive(Clone, Debug, Serialize)]
+pub struct RadiusExtrapolation {
+    /// `kτ_s` or `kτ_r`, and the ensemble's Ca, Eb.
+    pub time: String,
+    /// `eta` (the paper's η = μ_s/(a μ_c)) or `eta_a` (η_a = Vη).
+    pub eta: String,
+    /// `a`, `b` or `c` of kτ = aη + bV + c.
+    pub coef: String,
+    /// The ensembles (indices), in increasing radius.
+    pub ensembles: Vec<usize>,
+    /// Their radii.
+    pub radii: Vec<Real>,
+    /// The coefficient at each radius.
+    pub values: Vec<Real>,
+    /// Its 95 % half-width at each radius.
+    pub ci95: Vec<Real>,
+    /// The limit a → ∞ at [`RADIUS_ORDER`].
+    pub limit: Real,
+    /// The limit at order 1.
+    pub limit_order1: Real,
+    /// The paper's value and half-width, where Table 1 has the row.
+    pub paper: Option<(Real, Real)>,
+}
+
+/// Ensembles that differ only in the radius (two or more radii), each group in increasing a,
+/// and every coefficient extrapolated from its two largest radii.
+pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrapolation> {
+    let radius = |e: &Ensemble| rows[e.rows[0]].scene.capsule.radius;
+    let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
+    for (gi, e) in ens.iter().enumerate() {
+        let mut sc = rows[e.rows[0]].scene.clone();
+        sc.capsule.radius = 1.0;
+        groups.entry(ensemble_key(&sc)).or_default().push(gi);
+    }
+    let mut out = Vec::new();
+    for mut g in groups.into_values().filter(|g| g.len() >= 2) {
+        g.sort_by(|&i, &j| radius(&ens[i]).total_cmp(&radius(&ens[j])));
+        let (i1, i2) = (g[g.len() - 2], g[g.len() - 1]);
+        let (e1, e2) = (&ens[i1], &ens[i2]);
+        let (a1, a2) = (radius(e1), radius(e2));
+        for which in Which::BOTH {
+            for (eta, outer) in [("eta_a", true), ("eta", false)] {
+                let fit = |e: &Ensemble| match (which, outer) {
+                    (Which::Response, false) => e.fit_s.clone(),
+                    (Which::Recovery, false) => e.fit_r.clone(),
+                    (Which::Response, true) => e.fit_s_mu_a.clone(),
+                    (Which::Recovery, true) => e.fit_r_mu_a.clone(),
+                };
+                let fits: Vec<Bilinear> = g.iter().filter_map(|&i| fit(&ens[i]).ok()).collect();
+                let (Ok(f1), Ok(f2)) = (fit(e1), fit(e2)) else {
+                    continue;
+                };
+                if fits.len() != g.len() {
+                    continue;
+                }
+                let paper = table1(which, e2.ca, e2.eb);
+                for (k, name) in ["a", "b", "c"].into_iter().enumerate() {
+                    let x = |f: &Bilinear| [f.a, f.b, f.c][k];
+                    // h = 1/a: the coarse radius first.
+                    let lim =
+                        |p: Real| richardson_at_order([1.0 / a1, 1.0 / a2], [x(&f1), x(&f2)], p);
+                    out.push(RadiusExtrapolation {
+                        time: format!("kτ_{}({})", which.sub(), e2.short),
+                        eta: eta.into(),
+                        coef: name.into(),
+                        ensembles: g.clone(),
+                        radii: g.iter().map(|&i| radius(&ens[i])).collect(),
+                        values: fits.iter().map(x).collect(),
+                        ci95: fits.iter().map(|f| f.ci95[k]).collect(),
+                        limit: lim(RADIUS_ORDER),
+                        limit_order1: lim(1.0),
+                        paper: paper.map(|p| (p.coef[k], p.ci95[k])),
+                    });
+                }
+            }
+        }
+    }
+    out
+}
+
+/// The coefficients of ensembles that differ only in the radius, extrapolated to a → ∞, beside
+/// the paper's, with the count inside the paper's 95 % intervals.
+fn radius_section(md: &mut String, xs: &[RadiusExtrapolation]) {
+    if xs.is_empty() {
+        return;
+    }
+    let _ = writeln!(
+        md,
+        "\n## Extrapolated in the radius\n\nEnsembles that differ only in the radius a. Each coefficient of the two largest radii a₁ < a₂ is extrapolated as X∞ = X₂ + (X₂ − X₁)/((a₂/a₁)^p − 1) with p = {RADIUS_ORDER} (the observed order of kτ_r of the corrected elastic capsule, a = 6, 8, 10: `reports/ladders/`); the column p = 1 shows how far the limit moves if the order were 1 (an uncertainty of the assumed order, not a confidence interval). \"inside\": the limit lies within the paper's value ± its 95 % half-width.\n"
+    );
+    let radii = |x: &RadiusExtrapolation| {
+        x.radii
+            .iter()
+            .map(|a| format!("a = {a}"))
+            .collect::<Vec<_>>()
+            .join(" | ")
+    };
+    let head = radii(&xs[0]);
+    let _ = writeln!(
+        md,
+        "| kτ | η used | coef | {head} | a → ∞, p = {RADIUS_ORDER} | p = 1 | paper | inside |\n|---|---|---|{}---|---|---|---|",
+        "---|".repeat(xs[0].radii.len())
+    );
+    let mut count = BTreeMap::<&str, (usize, usize)>::new();
+    for x in xs {
+        let vals: Vec<String> = x
+            .values
+            .iter()
+            .zip(&x.ci95)
+            .map(|(v, c)| pm(*v, *c))
+            .collect();
+        let (paper, inside) = match x.paper {
+            Some((p, c)) => {
+                let inside = (x.limit - p).abs() <= c;
+                let n = count.entry(x.eta.as_str()).or_default();
+                n.1 += 1;
+                n.0 += usize::from(inside);
+                (pm(p, c), if inside { "yes" } else { "no" })
+            }
+            None => ("—".into(), "—"),
+        };
+        let _ = writeln!(
+            md,
+            "| {} | {} | {} | {} | {:.4} | {:.4} | {paper} | {inside} |",
+            x.time,
+            greek(&x.eta),
+            x.coef,
+            vals.join(" | "),
+            x.limit,
+            x.limit_order1
+        );
+    }
+    md.push('\n');
+    for (eta, (inside, n)) in &count {
+        let _ = writeln!(
+            md,
+            "- fitted in {}: {inside} of {n} extrapolated coefficients inside the paper's 95 % intervals",
+            greek(eta)
+        );
+    }
+}
+
 /// The bilinear fits in the layout of the paper's Table 1, in η and in η_a = Vη, and what
 /// was left out of them.
-fn table1_section(md: &mut String, ens: &[Ensemble]) {
+fn table1_section(md: &mut String, rows: &[Row], ens: &[Ensemble]) {
     md.push_str("\n## Bilinear fits, eqs. 4.5–4.6 (layout of the paper's Table 1)\n\n");
     md.push_str("With the paper's definition η = μ_s/(a μ_c):\n\n");
     let mut msgs = Vec::new();
@@ -614,6 +765,7 @@ fn table1_section(md: &mut String, ens: &[Ensemble]) {
             let _ = writeln!(md, "- left out of the fit of {}: {l}", e.name);
         }
     }
+    radius_section(md, &radius_extrapolations(rows, ens));
 }
 
 /// One ensemble: kτ against V and η with the fits, and Figs. 6–7.
@@ -1056,7 +1208,12 @@ fn write_json(
         "twins": twins.iter().map(|(t, r)| serde_json::json!({"twin": t, "row": r})).collect::<Vec<_>>(),
         "notes": notes,
     });
-    // Only when there is something to say, so a complete report is unchanged.
+    let xs = radius_extrapolations(rows, ens);
+    // Both only when there is something to say, so a report of one radius, complete, is
+    // unchanged.
+    if !xs.is_empty() {
+        json["radius_extrapolation"] = serde_json::json!(xs);
+    }
     if !missing.is_empty() {
         json["missing"] = serde_json::json!(missing);
     }
@@ -1070,6 +1227,74 @@ fn write_json(
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Rows on exact bilinear planes kτ = aη + bV + c whose coefficients approach their limits
+    /// as 1/a² (the assumed order): the radius extrapolation gives the limits back, the other
+    /// ensembles (another Ca) are not mixed in, and the radii come out in increasing order.
+    #[test]
+    fn radius_extrapolation_recovers_coefficients_converging_at_the_assumed_order() {
+        let lim = [0.05, 0.27, 0.40];
+        let coef = |a: Real| {
+            [
+                lim[0] + 0.1 / (a * a),
+                lim[1] - 0.5 / (a * a),
+                lim[2] + 4.0 / (a * a),
+            ]
+        };
+        let mut rows = Vec::new();
+        for (a, ca) in [(8.0, 0.05), (5.0, 0.05), (4.0, 0.1)] {
+            for v in [0.2, 1.0, 5.0] {
+                for eta in [0.0, 5.0, 10.0] {
+                    let mut scene = Scene::default();
+                    scene.capsule.radius = a;
+                    scene.physics.ca = ca;
+                    scene.physics.v = v;
+                    scene.physics.eta = eta;
+                    let c = coef(a);
+                    let t = |k: Real| {
+                        Ok(Time {
+                            k_tau: k,
+                            amplitude: 0.3,
+                            r2: 1.0,
+                            over_tau_e: 1.0,
+                            over_tau_b: None,
+                        })
+                    };
+                    rows.push(Row {
+                        label: format!("a={a} V={v} eta={eta}"),
+                        dir: PathBuf::new(),
+                        scene,
+                        failed: None,
+                        s: t(c[0] * eta + c[1] * v + c[2]),
+                        r: t(c[0] * v * eta + c[1] * v + c[2]),
+                        wall_seconds: 0.0,
+                    });
+                }
+            }
+        }
+        let ens = ensembles(&rows);
+        assert_eq!(ens.len(), 3);
+        let xs = radius_extrapolations(&rows, &ens);
+        // Two times, two definitions of η, three coefficients; only the Ca = 0.05 pair.
+        assert_eq!(xs.len(), 12);
+        for x in &xs {
+            assert_eq!(x.radii, vec![5.0, 8.0]);
+            let k = ["a", "b", "c"].iter().position(|c| *c == x.coef).unwrap();
+            // kτ_s lies on the plane in η, kτ_r in η_a: there the fits are exact.
+            if (x.time.starts_with("kτ_s") && x.eta == "eta")
+                || (x.time.starts_with("kτ_r") && x.eta == "eta_a")
+            {
+                assert!((x.limit - lim[k]).abs() < 1e-12, "{x:?}");
+                assert!((x.values[1] - coef(8.0)[k]).abs() < 1e-12, "{x:?}");
+            }
+        }
+        let mut md = String::new();
+        radius_section(&mut md, &xs);
+        assert!(
+            md.contains("| kτ_r(Ca = 0.05, Eb = 0) | η_a | b | "),
+            "{md}"
+        );
+    }
 
     #[test]
     fn equivalences_invert_and_table1_reads() {
