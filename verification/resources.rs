@@ -7,7 +7,8 @@
 //!   a run (the run's own `VmHWM`, which it writes to `summary.json` after its last large
 //!   buffer, the final-state fingerprint), and not a loose one: within 25 % of it on a run
 //!   where the lattice is most of the memory (a = 8, 80 × 80 × 64 cells, with checkpoints and
-//!   VTK frames, so every transient buffer occurs). Not `wait4`'s `ru_maxrss` of the child:
+//!   VTK frames, so every transient buffer occurs); the same run resumed from a checkpoint stays
+//!   below the estimate too. Not `wait4`'s `ru_maxrss` of the child:
 //!   Linux raises a child's `ru_maxrss` to the high-water mark of the image it replaces at
 //!   exec, which for a child of this test process is the test process's own peak (the suite's
 //!   in-process lattices: 284-295 MB read for a 137 MB run in the full suite; with 250 MB held
@@ -218,5 +219,49 @@ fn a_scene_that_does_not_fit_is_refused_by_name() {
     assert!(
         err.contains("output.vtk_every_kt") && err.contains("disk"),
         "{err}"
+    );
+}
+
+/// A resumed run stays inside the same estimate: it reads and decodes its checkpoint before it
+/// allocates the lattice, so the file's bytes and the decoded state never sit beside the lattice
+/// (measured at a = 5 before that order: a resume peaked at 50.3 MB against its run's 38.2 MB
+/// and the estimate's 40.6 MiB; after: 38.1 MB).
+#[test]
+fn a_resumed_run_stays_inside_the_estimate() {
+    let dir = case_dir("resumed");
+    let out = dir.join("run");
+    let scene = Scene::from_toml(MEASURED).unwrap();
+    let u = scene.lattice_units().unwrap();
+    // Stopped half-way between the first and the second checkpoint (the library's test hook,
+    // as if killed there), then resumed by the binary.
+    let every = (scene.output.checkpoint_every_kt / u.k).round() as u64;
+    let e = capsule_lbm::app::run::run(
+        &scene,
+        &out,
+        &capsule_lbm::app::run::RunOptions {
+            stop_after: Some(every + every / 2),
+            quiet: true,
+        },
+    )
+    .unwrap_err();
+    assert!(e.to_string().contains("stopped after"), "{e}");
+    assert!(out.join("checkpoint.bin").exists());
+    let (code, err, _) = run_measured(&["resume", out.to_str().unwrap(), "--quiet"], None);
+    assert_eq!(code, 0, "{err}");
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
+    let own = summary["cost"]["peak_resident_bytes"].as_u64().unwrap_or(0);
+    let est = estimate(&scene, &u, storage(&scene)).memory();
+    eprintln!(
+        "resume: estimated {est} B, the resumed process's VmHWM {own} B (ratio {:.3})",
+        est as f64 / own.max(1) as f64
+    );
+    assert!(
+        own > 0,
+        "no peak_resident_bytes in the resumed run's summary.json"
+    );
+    assert!(
+        est >= own,
+        "the estimate {est} is below the resumed run's measured peak {own}"
     );
 }

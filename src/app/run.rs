@@ -169,18 +169,23 @@ pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
             return Err(RunError::Output(e.to_string()));
         }
     }
-    let mut sim = Simulation::new(&scene)?;
+    scene.validate().map_err(SimError::from)?;
     // A process killed while writing a file leaves its temp file (`.name.tmp-<pid>-<n>`, the
     // size of the whole lattice for a checkpoint); repeated kills would fill the disk.
     io::remove_stale_temp_files(out, &RunFolder::REPLACED);
     let ck = folder.checkpoint();
     if !ck.exists() {
-        return restart_from_zero(sim, out, opts);
+        return restart_from_zero(Simulation::new(&scene)?, out, opts);
     }
     if let Some(msg) = other_precision(&scene, &ck) {
         return Err(RunError::Output(msg));
     }
+    // The checkpoint is read and decoded before the lattice is allocated, so the file's bytes
+    // and the decoded state are never held beside the lattice: the resume's peak memory is then
+    // the run's (measured at a = 5: 50.3 MB with the lattice allocated first, a state more than
+    // the run's 38.2 MB).
     let (step, st): (u64, Snapshot) = checkpoint::read(&ck, &key_of(&scene)).map_err(out_err)?;
+    let mut sim = Simulation::new(&scene)?;
     let (samples, secs) = sim.restore(st)?;
     debug_assert_eq!(sim.step(), step);
     let ts = TimeSeries::open_for_resume(&folder.timeseries(), &COLUMNS, step).map_err(out_err)?;
