@@ -623,6 +623,9 @@ pub struct RadiusExtrapolation {
     pub ci95: Vec<Real>,
     /// The limit a → ∞ at [`RADIUS_ORDER`].
     pub limit: Real,
+    /// The limit's 95 % half-width, propagated from the two fits' as independent errors:
+    /// √((w₂ ci₂)² + (w₁ ci₁)²), w₂ = r^p/(r^p − 1), w₁ = 1/(r^p − 1), r = a₂/a₁.
+    pub limit_ci95: Real,
     /// The limit at order 1.
     pub limit_order1: Real,
     /// The paper's value and half-width, where Table 1 has the row.
@@ -675,6 +678,11 @@ pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrap
                         values: fits.iter().map(x).collect(),
                         ci95: fits.iter().map(|f| f.ci95[k]).collect(),
                         limit: lim(RADIUS_ORDER),
+                        limit_ci95: {
+                            let rp = (a2 / a1).powf(RADIUS_ORDER);
+                            let (w1, w2) = (1.0 / (rp - 1.0), rp / (rp - 1.0));
+                            ((w2 * f2.ci95[k]).powi(2) + (w1 * f1.ci95[k]).powi(2)).sqrt()
+                        },
                         limit_order1: lim(1.0),
                         paper: paper.map(|p| (p.coef[k], p.ci95[k])),
                     });
@@ -693,7 +701,7 @@ fn radius_section(md: &mut String, xs: &[RadiusExtrapolation]) {
     }
     let _ = writeln!(
         md,
-        "\n## Extrapolated in the radius\n\nEnsembles that differ only in the radius a. Each coefficient of the two largest radii a₁ < a₂ is extrapolated as X∞ = X₂ + (X₂ − X₁)/((a₂/a₁)^p − 1) with p = {RADIUS_ORDER} (the observed order of kτ_r of the corrected elastic capsule, a = 6, 8, 10: `reports/ladders/`); the column p = 1 shows how far the limit moves if the order were 1 (an uncertainty of the assumed order, not a confidence interval). \"inside\": the limit lies within the paper's value ± its 95 % half-width.\n"
+        "\n## Extrapolated in the radius\n\nEnsembles that differ only in the radius a. Each coefficient of the two largest radii a₁ < a₂ is extrapolated as X∞ = X₂ + (X₂ − X₁)/((a₂/a₁)^p − 1) with p = {RADIUS_ORDER} (the observed order of kτ_r of the corrected elastic capsule, a = 6, 8, 10: `reports/ladders/`); its ± is the 95 % half-width propagated from the two fits (taken as independent); the column p = 1 shows how far the limit moves if the order were 1 (an uncertainty of the assumed order, not a confidence interval). \"inside\": the limit lies within the paper's value ± its 95 % half-width; \"overlap\": the two intervals overlap.\n"
     );
     let radii = |x: &RadiusExtrapolation| {
         x.radii
@@ -705,10 +713,10 @@ fn radius_section(md: &mut String, xs: &[RadiusExtrapolation]) {
     let head = radii(&xs[0]);
     let _ = writeln!(
         md,
-        "| kτ | η used | coef | {head} | a → ∞, p = {RADIUS_ORDER} | p = 1 | paper | inside |\n|---|---|---|{}---|---|---|---|",
+        "| kτ | η used | coef | {head} | a → ∞, p = {RADIUS_ORDER} | p = 1 | paper | inside | overlap |\n|---|---|---|{}---|---|---|---|---|",
         "---|".repeat(xs[0].radii.len())
     );
-    let mut count = BTreeMap::<&str, (usize, usize)>::new();
+    let mut count = BTreeMap::<&str, (usize, usize, usize)>::new();
     for x in xs {
         let vals: Vec<String> = x
             .values
@@ -716,32 +724,35 @@ fn radius_section(md: &mut String, xs: &[RadiusExtrapolation]) {
             .zip(&x.ci95)
             .map(|(v, c)| pm(*v, *c))
             .collect();
-        let (paper, inside) = match x.paper {
+        let yes = |b: bool| if b { "yes" } else { "no" };
+        let (paper, inside, overlap) = match x.paper {
             Some((p, c)) => {
                 let inside = (x.limit - p).abs() <= c;
+                let overlap = (x.limit - p).abs() <= c + x.limit_ci95;
                 let n = count.entry(x.eta.as_str()).or_default();
-                n.1 += 1;
+                n.2 += 1;
                 n.0 += usize::from(inside);
-                (pm(p, c), if inside { "yes" } else { "no" })
+                n.1 += usize::from(overlap);
+                (pm(p, c), yes(inside), yes(overlap))
             }
-            None => ("—".into(), "—"),
+            None => ("—".into(), "—", "—"),
         };
         let _ = writeln!(
             md,
-            "| {} | {} | {} | {} | {:.4} | {:.4} | {paper} | {inside} |",
+            "| {} | {} | {} | {} | {} | {:.4} | {paper} | {inside} | {overlap} |",
             x.time,
             greek(&x.eta),
             x.coef,
             vals.join(" | "),
-            x.limit,
+            pm(x.limit, x.limit_ci95),
             x.limit_order1
         );
     }
     md.push('\n');
-    for (eta, (inside, n)) in &count {
+    for (eta, (inside, overlap, n)) in &count {
         let _ = writeln!(
             md,
-            "- fitted in {}: {inside} of {n} extrapolated coefficients inside the paper's 95 % intervals",
+            "- fitted in {}: of {n} extrapolated coefficients, {inside} inside the paper's 95 % intervals, {overlap} overlapping them",
             greek(eta)
         );
     }
