@@ -124,9 +124,7 @@ fn estimate_bounds_the_peak_memory_and_the_written_bytes() {
     // The run's own peak (VmHWM of its process image, in summary.json) and this test
     // process's peak so far: wait4's ru_maxrss of a child started by posix_spawn (vfork) is at
     // least the parent's VmHWM, because exec records the shared old image's high-water mark.
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let own = summary["cost"]["peak_resident_bytes"].as_u64().unwrap_or(0);
+    let own = own_peak(&out);
     let parent = capsule_lbm::app::resources::self_status_bytes("VmHWM").unwrap_or(0);
     eprintln!(
         "memory: estimated {est} B, measured peak RSS {peak} B (ratio {:.3}); the run's own VmHWM {own} B (ratio {:.3}); this test process's VmHWM {parent} B",
@@ -157,6 +155,14 @@ fn estimate_bounds_the_peak_memory_and_the_written_bytes() {
     );
     let rel = (expected as f64 / written as f64 - 1.0).abs();
     assert!(rel < 0.10, "disk estimate {expected} vs written {written}");
+}
+
+/// The run's own peak resident memory (`cost.peak_resident_bytes` of its `summary.json`; 0 when
+/// missing, which the callers refuse).
+fn own_peak(run: &Path) -> u64 {
+    let summary: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(run.join("summary.json")).unwrap()).unwrap();
+    summary["cost"]["peak_resident_bytes"].as_u64().unwrap_or(0)
 }
 
 fn storage(scene: &Scene) -> Storage {
@@ -253,9 +259,7 @@ fn a_resumed_run_stays_inside_the_estimate() {
     assert!(out.join("checkpoint.bin").exists());
     let (code, err, _) = run_measured(&["resume", out.to_str().unwrap(), "--quiet"], None);
     assert_eq!(code, 0, "{err}");
-    let summary: serde_json::Value =
-        serde_json::from_str(&std::fs::read_to_string(out.join("summary.json")).unwrap()).unwrap();
-    let own = summary["cost"]["peak_resident_bytes"].as_u64().unwrap_or(0);
+    let own = own_peak(&out);
     let est = estimate(&scene, &u, storage(&scene)).memory();
     eprintln!(
         "resume: estimated {est} B, the resumed process's VmHWM {own} B (ratio {:.3})",

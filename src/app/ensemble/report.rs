@@ -165,9 +165,15 @@ pub struct Ensemble {
 
 impl Ensemble {
     pub(crate) fn fit(&self, which: Which) -> &Result<Bilinear, String> {
-        match which {
-            Which::Response => &self.fit_s,
-            Which::Recovery => &self.fit_r,
+        self.fit_in(which, false)
+    }
+    /// The fit of `which` in the paper's η, or in η_a = Vη when `outer`.
+    pub(crate) fn fit_in(&self, which: Which, outer: bool) -> &Result<Bilinear, String> {
+        match (which, outer) {
+            (Which::Response, false) => &self.fit_s,
+            (Which::Recovery, false) => &self.fit_r,
+            (Which::Response, true) => &self.fit_s_mu_a,
+            (Which::Recovery, true) => &self.fit_r_mu_a,
         }
     }
     /// The smallest V of the ensemble: the base of the artificial-viscosity comparison.
@@ -422,12 +428,7 @@ fn table1_rows(md: &mut String, ens: &[Ensemble], outer: bool, msgs: &mut Vec<St
     for (gi, e) in ens.iter().enumerate() {
         for which in Which::BOTH {
             let head = format!("kτ_{}({}) [ensemble {gi}]", which.sub(), e.short);
-            let fit = match (which, outer) {
-                (Which::Response, false) => &e.fit_s,
-                (Which::Recovery, false) => &e.fit_r,
-                (Which::Response, true) => &e.fit_s_mu_a,
-                (Which::Recovery, true) => &e.fit_r_mu_a,
-            };
+            let fit = e.fit_in(which, outer);
             match fit {
                 Ok(f) => {
                     let _ = writeln!(
@@ -511,7 +512,8 @@ pub fn write(
             let _ = writeln!(md, "- FAILED {}: {e}", r.label);
         }
     }
-    table1_section(&mut md, rows, ens);
+    let radius = radius_extrapolations(rows, ens);
+    table1_section(&mut md, ens, &radius);
     for (gi, e) in ens.iter().enumerate() {
         ensemble_section(&mut md, out, rows, twins, gi, e)?;
     }
@@ -519,7 +521,7 @@ pub fn write(
     fig5(&mut md, out, rows)?;
     fig8_fig9(&mut md, out, rows)?;
     std::fs::write(crate::io::SweepFolder::new(out).report(), &md).map_err(|e| e.to_string())?;
-    write_json(out, rows, ens, twins, notes, missing)?;
+    write_json(out, rows, ens, &radius, twins, notes, missing)?;
     Ok(md)
 }
 
@@ -645,27 +647,22 @@ pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrap
     let mut out = Vec::new();
     for mut g in groups.into_values().filter(|g| g.len() >= 2) {
         g.sort_by(|&i, &j| radius(&ens[i]).total_cmp(&radius(&ens[j])));
-        let (i1, i2) = (g[g.len() - 2], g[g.len() - 1]);
-        let (e1, e2) = (&ens[i1], &ens[i2]);
-        let (a1, a2) = (radius(e1), radius(e2));
+        let e2 = &ens[g[g.len() - 1]];
+        let (a1, a2) = (radius(&ens[g[g.len() - 2]]), radius(e2));
         for which in Which::BOTH {
             for (eta, outer) in [("eta_a", true), ("eta", false)] {
-                let fit = |e: &Ensemble| match (which, outer) {
-                    (Which::Response, false) => e.fit_s.clone(),
-                    (Which::Recovery, false) => e.fit_r.clone(),
-                    (Which::Response, true) => e.fit_s_mu_a.clone(),
-                    (Which::Recovery, true) => e.fit_r_mu_a.clone(),
-                };
-                let fits: Vec<Bilinear> = g.iter().filter_map(|&i| fit(&ens[i]).ok()).collect();
-                let (Ok(f1), Ok(f2)) = (fit(e1), fit(e2)) else {
+                // Every radius fitted, or this coefficient is left out.
+                let Some(fits) = g
+                    .iter()
+                    .map(|&i| ens[i].fit_in(which, outer).as_ref().ok())
+                    .collect::<Option<Vec<&Bilinear>>>()
+                else {
                     continue;
                 };
-                if fits.len() != g.len() {
-                    continue;
-                }
+                let (f1, f2) = (fits[fits.len() - 2], fits[fits.len() - 1]);
                 let paper = table1(which, e2.ca, e2.eb);
                 for (k, name) in ["a", "b", "c"].into_iter().enumerate() {
-                    let x = |f: &Bilinear| [f.a, f.b, f.c][k];
+                    let x = |f: &&Bilinear| [f.a, f.b, f.c][k];
                     // h = 1/a: the coarse radius first.
                     let lim =
                         |p: Real| richardson_at_order([1.0 / a1, 1.0 / a2], [x(&f1), x(&f2)], p);
@@ -760,7 +757,7 @@ fn radius_section(md: &mut String, xs: &[RadiusExtrapolation]) {
 
 /// The bilinear fits in the layout of the paper's Table 1, in η and in η_a = Vη, and what
 /// was left out of them.
-fn table1_section(md: &mut String, rows: &[Row], ens: &[Ensemble]) {
+fn table1_section(md: &mut String, ens: &[Ensemble], radius: &[RadiusExtrapolation]) {
     md.push_str("\n## Bilinear fits, eqs. 4.5–4.6 (layout of the paper's Table 1)\n\n");
     md.push_str("With the paper's definition η = μ_s/(a μ_c):\n\n");
     let mut msgs = Vec::new();
@@ -776,7 +773,7 @@ fn table1_section(md: &mut String, rows: &[Row], ens: &[Ensemble]) {
             let _ = writeln!(md, "- left out of the fit of {}: {l}", e.name);
         }
     }
-    radius_section(md, &radius_extrapolations(rows, ens));
+    radius_section(md, radius);
 }
 
 /// One ensemble: kτ against V and η with the fits, and Figs. 6–7.
@@ -1209,6 +1206,7 @@ fn write_json(
     out: &Path,
     rows: &[Row],
     ens: &[Ensemble],
+    radius: &[RadiusExtrapolation],
     twins: &[(Twin, Row)],
     notes: &[String],
     missing: &[String],
@@ -1219,11 +1217,10 @@ fn write_json(
         "twins": twins.iter().map(|(t, r)| serde_json::json!({"twin": t, "row": r})).collect::<Vec<_>>(),
         "notes": notes,
     });
-    let xs = radius_extrapolations(rows, ens);
     // Both only when there is something to say, so a report of one radius, complete, is
     // unchanged.
-    if !xs.is_empty() {
-        json["radius_extrapolation"] = serde_json::json!(xs);
+    if !radius.is_empty() {
+        json["radius_extrapolation"] = serde_json::json!(radius);
     }
     if !missing.is_empty() {
         json["missing"] = serde_json::json!(missing);
