@@ -214,6 +214,14 @@ fn main() {
     unsafe {
         libc::mallopt(libc::M_MMAP_THRESHOLD, 1 << 20);
     }
+    // A closed pipe ends the program quietly, as it does any Unix tool (`capsule check S | head`
+    // panicked with "failed printing to stdout: Broken pipe"). Rust ignores SIGPIPE by default,
+    // which turns the closed pipe into an error on the next print.
+    #[cfg(unix)]
+    // SAFETY: resets one signal's disposition to the default, before any thread exists.
+    unsafe {
+        libc::signal(libc::SIGPIPE, libc::SIG_DFL);
+    }
     let cli = Cli::parse();
     let res = on_pool(move || match cli.cmd {
         Cmd::Check {

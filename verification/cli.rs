@@ -2,7 +2,8 @@
 //! is run and says which map it used; the help lists every report; `run` refuses a folder
 //! that holds other files or a run of another scene, naming it and changing nothing;
 //! `resume` on a folder without a run says so in words; `replot` draws a run's figure again from
-//! its folder, byte for byte. Each check runs the binary and
+//! its folder, byte for byte; a closed output pipe (`capsule check S | head -1`) ends it quietly.
+//! Each check runs the binary and
 //! asserts the exit code and the words of its message (exact contracts, no tolerances).
 
 use std::ffi::OsStr;
@@ -88,6 +89,42 @@ fn check_finds_its_map_outside_the_repository() {
         "{out}"
     );
     let _ = std::fs::remove_dir_all(&cwd);
+}
+
+#[test]
+fn a_closed_pipe_ends_check_quietly() {
+    let d = case_dir("pipe");
+    std::fs::write(d.join("s.toml"), SCENE).unwrap();
+    // The reading end is closed before `check` prints a line (as `| head -1` closes it after
+    // one): the process ends by SIGPIPE, as any Unix tool, with nothing on stderr. Before the
+    // fix it panicked ("failed printing to stdout: Broken pipe", a backtrace, exit 101).
+    let mut fds = [0; 2];
+    // SAFETY: pipe() fills two fresh descriptors; each is owned by exactly one OwnedFd below.
+    let (read, write) = unsafe {
+        assert_eq!(libc::pipe(fds.as_mut_ptr()), 0);
+        use std::os::fd::FromRawFd;
+        (
+            std::os::fd::OwnedFd::from_raw_fd(fds[0]),
+            std::os::fd::OwnedFd::from_raw_fd(fds[1]),
+        )
+    };
+    drop(read);
+    let out = Command::new(BIN)
+        .args(["check", "s.toml", "--time-steps", "0"])
+        .current_dir(&d)
+        .env("RAYON_NUM_THREADS", "1")
+        .stdout(std::process::Stdio::from(write))
+        .output()
+        .expect("run capsule");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    use std::os::unix::process::ExitStatusExt;
+    assert_eq!(
+        out.status.signal(),
+        Some(libc::SIGPIPE),
+        "{:?} {err}",
+        out.status
+    );
 }
 
 #[test]

@@ -2,10 +2,11 @@
 //! 4.5–4.6 with 95 % intervals → artificial-viscosity twins, eq. 4.7), quick tier: 3 values of V
 //! × 3 of η at a = 4 (320 triangles), Ca = 0.05, through `capsule_lbm::app::ensemble::sweep`,
 //! two runs at a time on one lattice thread each. The coefficients must not depend on how the
-//! ensemble was executed, which is two facts, each checked: a member run one at a time on two
-//! threads ends in bitwise the same state and fits as in the ensemble (two members, the corners
-//! of V = 2 with the most physics on; `lbm_determinism` and `capsule_protocol` hold the thread
-//! count for every scene kind), and the report takes its rows in member order, whatever order
+//! ensemble was executed, which is two facts, each checked: a member run alone on two threads
+//! ends in bitwise the same state and fits as in the ensemble (one member, the corner with the
+//! most physics on, V = 2 and η = 10: the viscosity field and the SLS history; until 2026-12-21
+//! also V = 2, η = 0, which adds no code path; `lbm_determinism` and `capsule_protocol` hold the
+//! thread count for every scene kind), and the report takes its rows in member order, whatever order
 //! the runs finish in (given another order, the fits move by round-off only: checked). Until
 //! 2026-12-18 the whole ensemble was run a second time serially, 9 more runs for the same two
 //! facts (a third of the case's time).
@@ -17,6 +18,7 @@ use crate::common::{out_dir, sig};
 use capsule_lbm::analysis::fits::Bilinear;
 use capsule_lbm::app::ensemble::report::{self, Row};
 use capsule_lbm::app::ensemble::{self, Sweep};
+use capsule_lbm::app::run::{self, RunOptions};
 use std::path::Path;
 
 const BASE: &str = "[capsule]\nradius = 4.0\nmesh_level = 2\n[physics]\nCa = 0.05\nG = 50.0\n[protocol]\nshear_kt = 4.0\nrecovery_kt = 3.0\n[numerics]\ntau = 2.0\n";
@@ -41,8 +43,8 @@ fn sweep_file(
 
 /// The paper's design: 3 × 3.
 const VARY: &str = "\"physics.V\" = [0.5, 1.0, 2.0]\n\"physics.eta\" = [0.0, 5.0, 10.0]\n";
-/// Two of its members, run again one at a time.
-const VARY_AGAIN: &str = "\"physics.V\" = [2.0]\n\"physics.eta\" = [0.0, 10.0]\n";
+/// The member run again alone: the one with the most physics on.
+const AGAIN: &str = "V=2.0 eta=10.0";
 
 fn fingerprint(dir: &Path) -> String {
     capsule_lbm::io::RunFolder::new(dir).read_summary().unwrap()["final_state_xxh64"].to_string()
@@ -85,22 +87,36 @@ fn ensemble_chain_quick() {
     let _ = std::fs::remove_dir_all(root.join("parallel"));
     let _ = std::fs::remove_dir_all(root.join("serial"));
     let par = sweep_file(&root.join("parallel"), 2, 1, true, VARY);
-    let ser = sweep_file(&root.join("serial"), 1, 2, false, VARY_AGAIN);
     let o = ensemble::sweep(&par, &root.join("parallel"), true).unwrap();
     assert_eq!(o.failed, 0, "{}", o.report);
-    ensemble::sweep(&ser, &root.join("serial"), true).unwrap();
+    let rp = rows_of(&par, &root.join("parallel"));
 
-    let (rp, rs) = (
-        rows_of(&par, &root.join("parallel")),
-        rows_of(&ser, &root.join("serial")),
-    );
     // A member run alone on two threads: the same final state (bitwise) and the same fits.
-    assert_eq!(rs.len(), 2);
-    for r in &rs {
-        let p = rp.iter().find(|p| p.label == r.label).unwrap();
-        assert_eq!(fingerprint(&p.dir), fingerprint(&r.dir), "{}", r.label);
-        assert_eq!(format!("{:?}", (&p.s, &p.r)), format!("{:?}", (&r.s, &r.r)));
-    }
+    let members = Sweep::read(&par).unwrap().members().unwrap();
+    let m = members
+        .iter()
+        .find(|m| m.label == AGAIN)
+        .expect("the member to run again is in the sweep");
+    let alone = root.join("serial");
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(2)
+        .build()
+        .unwrap()
+        .install(|| {
+            run::run(
+                &m.scene,
+                &alone,
+                &RunOptions {
+                    quiet: true,
+                    ..Default::default()
+                },
+            )
+        })
+        .unwrap();
+    let r = Row::read(&m.label, &alone, &m.scene, None);
+    let p = rp.iter().find(|p| p.label == m.label).unwrap();
+    assert_eq!(fingerprint(&p.dir), fingerprint(&alone), "{}", m.label);
+    assert_eq!(format!("{:?}", (&p.s, &p.r)), format!("{:?}", (&r.s, &r.r)));
     let ep = report::ensembles(&rp);
     assert_eq!(ep.len(), 1);
     let fp = &ep[0];
