@@ -51,6 +51,9 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         },
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
+    if let Some(note) = long_shear_note(&scene, u.edge) {
+        println!("{note}");
+    }
     if time_steps > 0 {
         let per = seconds_per_step(&mut sim, time_steps)?;
         println!(
@@ -62,6 +65,26 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         );
     }
     Ok(())
+}
+
+/// Shear strain beyond which a mesh finer than the lattice visibly degrades under a 4-point
+/// kernel (`reports/soak/README.md`, the resolution study of 2026-12-21: at a = 5, 1280
+/// triangles, mesh edge 0.75 nodes, the elements' area ratios spread from 0.92–1.20 at kt = 10
+/// to 0.79–1.47 at kt = 30 and 0.64–1.77 at kt = 60; with a mesh edge of 1.2 nodes they stay
+/// within 0.83–1.24 to kt = 60).
+pub(crate) const LONG_SHEAR_KT: f64 = 20.0;
+
+/// A note (not a refusal) for a long shear on a mesh whose edge is below one lattice spacing
+/// under a 4-point kernel: the kernel does not resolve the mesh's shortest modes, which the
+/// membrane's elasticity then does not hold, and the elements' areas drift over tens of kt.
+fn long_shear_note(scene: &Scene, edge: f64) -> Option<String> {
+    let four_point = scene.numerics.kernel != "roma3";
+    (four_point && edge < 1.0 && scene.protocol.shear_kt > LONG_SHEAR_KT).then(|| {
+        format!(
+            "note               mesh edge {edge:.2} nodes (< 1) under the 4-point kernel `{}` for a shear of kt = {}: beyond kt ~ {LONG_SHEAR_KT} the elements' areas drift (measured at a = 5, edge 0.75: area ratios 0.64-1.77 at kt 60; edge 1.2: 0.83-1.24), and a long run may end on an inverted element; an edge of at least one lattice spacing (a larger capsule.radius or a lower capsule.mesh_level) or numerics.kernel = \"roma3\" holds them (reports/soak/README.md)",
+            scene.numerics.kernel, scene.protocol.shear_kt
+        )
+    })
 }
 
 /// The measured wall time of one coupled step of `sim`: the best of one round of
@@ -128,4 +151,29 @@ pub fn check(
                 ),
             }
     Ok(())
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn a_long_shear_on_a_mesh_finer_than_the_lattice_is_noted() {
+        let mut s = Scene::from_toml(
+            "[capsule]\nradius = 5.0\nmesh_level = 3\n[protocol]\nshear_kt = 150.0\n",
+        )
+        .unwrap();
+        let edge = crate::units::mesh_edge(5.0, 3);
+        assert!((edge - 0.753).abs() < 1e-3, "{edge}");
+        assert!(long_shear_note(&s, edge)
+            .unwrap()
+            .contains("capsule.mesh_level"));
+        // Coarser than the lattice, a short shear, or the 3-point kernel: no note.
+        assert!(long_shear_note(&s, crate::units::mesh_edge(5.0, 2)).is_none());
+        s.numerics.kernel = "roma3".into();
+        assert!(long_shear_note(&s, edge).is_none());
+        s.numerics.kernel = "cosine".into();
+        s.protocol.shear_kt = 4.0;
+        assert!(long_shear_note(&s, edge).is_none());
+    }
 }
