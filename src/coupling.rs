@@ -36,6 +36,18 @@ pub enum KernelChoice {
     Roma3,
 }
 
+impl KernelChoice {
+    /// The kernel's support in lattice spacings ([`ibm::DeltaKernel::SUPPORT`] of its type).
+    pub fn support(self) -> usize {
+        use ibm::DeltaKernel;
+        match self {
+            KernelChoice::Cosine => Cosine4::SUPPORT,
+            KernelChoice::Peskin4 => Peskin4::SUPPORT,
+            KernelChoice::Roma3 => Roma3::SUPPORT,
+        }
+    }
+}
+
 /// A box of lattice nodes: `origin` may be negative or past the end (it wraps periodically in
 /// x and z); in y it is clipped to the walls.
 #[derive(Clone, Copy, Debug, PartialEq, Eq, Serialize, Deserialize)]

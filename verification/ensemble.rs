@@ -23,19 +23,17 @@ use std::path::Path;
 
 const BASE: &str = "[capsule]\nradius = 4.0\nmesh_level = 2\n[physics]\nCa = 0.05\nG = 50.0\n[protocol]\nshear_kt = 4.0\nrecovery_kt = 3.0\n[numerics]\ntau = 2.0\n";
 
-fn sweep_file(
-    dir: &Path,
-    jobs: usize,
-    threads: usize,
-    twins: bool,
-    vary: &str,
-) -> std::path::PathBuf {
+/// The sweep file of the quick ensemble in `dir`: the paper's 3 × 3 design, two runs at a time
+/// on one lattice thread each, with the twins.
+fn sweep_file(dir: &Path) -> std::path::PathBuf {
     std::fs::create_dir_all(dir).unwrap();
     std::fs::write(dir.join("base.toml"), BASE).unwrap();
     let p = dir.join("sweep.toml");
     std::fs::write(
         &p,
-        format!("base = \"base.toml\"\njobs = {jobs}\nthreads_per_run = {threads}\ntwins = {twins}\n[vary]\n{vary}"),
+        format!(
+            "base = \"base.toml\"\njobs = 2\nthreads_per_run = 1\ntwins = true\n[vary]\n{VARY}"
+        ),
     )
     .unwrap();
     p
@@ -50,8 +48,7 @@ fn fingerprint(dir: &Path) -> String {
     capsule_lbm::io::RunFolder::new(dir).read_summary().unwrap()["final_state_xxh64"].to_string()
 }
 
-fn rows_of(file: &Path, out: &Path) -> Vec<Row> {
-    let members = Sweep::read(file).unwrap().members().unwrap();
+fn rows_of(members: &[ensemble::Member], out: &Path) -> Vec<Row> {
     members
         .iter()
         .map(|m| {
@@ -86,13 +83,13 @@ fn ensemble_chain_quick() {
     let root = out_dir("ensemble");
     let _ = std::fs::remove_dir_all(root.join("parallel"));
     let _ = std::fs::remove_dir_all(root.join("serial"));
-    let par = sweep_file(&root.join("parallel"), 2, 1, true, VARY);
+    let par = sweep_file(&root.join("parallel"));
     let o = ensemble::sweep(&par, &root.join("parallel"), true).unwrap();
     assert_eq!(o.failed, 0, "{}", o.report);
-    let rp = rows_of(&par, &root.join("parallel"));
+    let members = Sweep::read(&par).unwrap().members().unwrap();
+    let rp = rows_of(&members, &root.join("parallel"));
 
     // A member run alone on two threads: the same final state (bitwise) and the same fits.
-    let members = Sweep::read(&par).unwrap().members().unwrap();
     let m = members
         .iter()
         .find(|m| m.label == AGAIN)
@@ -301,7 +298,8 @@ fn table1_ensembles_full() {
         let out = root.join(format!("runs/table1_{name}"));
         let o = ensemble::sweep(&file, &out, false).unwrap();
         assert_eq!(o.failed, 0, "{name}");
-        let ens = report::ensembles(&rows_of(&file, &out));
+        let members = Sweep::read(&file).unwrap().members().unwrap();
+        let ens = report::ensembles(&rows_of(&members, &out));
         let e = &ens[0];
         assert!(e.left_out.is_empty(), "{name}: {:?}", e.left_out);
         let ra = e.fit_r_mu_a.as_ref().unwrap();

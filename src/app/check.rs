@@ -3,6 +3,7 @@
 //! cost of a few coupled steps, and the expected error from the speed-accuracy map (the one
 //! built into the binary unless another is named).
 
+use crate::coupling::KernelChoice;
 use crate::scene::{MembraneViscosity, Scene};
 use crate::sim::Simulation;
 use std::path::Path;
@@ -51,7 +52,7 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         },
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
-    if let Some(note) = long_shear_note(&scene, u.edge) {
+    if let Some(note) = long_shear_note(&scene, sim.params().kernel, u.edge) {
         println!("{note}");
     }
     if time_steps > 0 {
@@ -72,13 +73,13 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
 /// triangles, mesh edge 0.75 nodes, the elements' area ratios spread from 0.92–1.20 at kt = 10
 /// to 0.79–1.47 at kt = 30 and 0.64–1.77 at kt = 60; with a mesh edge of 1.2 nodes they stay
 /// within 0.83–1.24 to kt = 60).
-pub(crate) const LONG_SHEAR_KT: f64 = 20.0;
+const LONG_SHEAR_KT: f64 = 20.0;
 
 /// A note (not a refusal) for a long shear on a mesh whose edge is below one lattice spacing
 /// under a 4-point kernel: the kernel does not resolve the mesh's shortest modes, which the
 /// membrane's elasticity then does not hold, and the elements' areas drift over tens of kt.
-fn long_shear_note(scene: &Scene, edge: f64) -> Option<String> {
-    let four_point = scene.numerics.kernel != "roma3";
+fn long_shear_note(scene: &Scene, kernel: KernelChoice, edge: f64) -> Option<String> {
+    let four_point = kernel.support() == 4;
     (four_point && edge < 1.0 && scene.protocol.shear_kt > LONG_SHEAR_KT).then(|| {
         format!(
             "note               mesh edge {edge:.2} nodes (< 1) under the 4-point kernel `{}` for a shear of kt = {}: beyond kt ~ {LONG_SHEAR_KT} the elements' areas drift (measured at a = 5, edge 0.75: area ratios 0.64-1.77 at kt 60; edge 1.2: 0.83-1.24), and a long run may end on an inverted element; an edge of at least one lattice spacing (a larger capsule.radius or a lower capsule.mesh_level) or numerics.kernel = \"roma3\" holds them (reports/soak/README.md)",
@@ -165,15 +166,16 @@ mod tests {
         .unwrap();
         let edge = crate::units::mesh_edge(5.0, 3);
         assert!((edge - 0.753).abs() < 1e-3, "{edge}");
-        assert!(long_shear_note(&s, edge)
+        let cosine = s.validate().unwrap().kernel;
+        assert_eq!(cosine, KernelChoice::Cosine);
+        assert!(long_shear_note(&s, cosine, edge)
             .unwrap()
             .contains("capsule.mesh_level"));
+        assert!(long_shear_note(&s, KernelChoice::Peskin4, edge).is_some());
         // Coarser than the lattice, a short shear, or the 3-point kernel: no note.
-        assert!(long_shear_note(&s, crate::units::mesh_edge(5.0, 2)).is_none());
-        s.numerics.kernel = "roma3".into();
-        assert!(long_shear_note(&s, edge).is_none());
-        s.numerics.kernel = "cosine".into();
+        assert!(long_shear_note(&s, cosine, crate::units::mesh_edge(5.0, 2)).is_none());
+        assert!(long_shear_note(&s, KernelChoice::Roma3, edge).is_none());
         s.protocol.shear_kt = 4.0;
-        assert!(long_shear_note(&s, edge).is_none());
+        assert!(long_shear_note(&s, cosine, edge).is_none());
     }
 }
