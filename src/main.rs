@@ -35,7 +35,8 @@ enum Cmd {
     /// Reports: `convergence` (paper Fig. 3: mesh and lattice studies), `tradeoff` (the
     /// speed-accuracy map `check` reads), `extremes` (the corners of the parameter space:
     /// complete or refused by `check`), `hydrodynamic_radius` (the immersed boundary's
-    /// length scale), `bias` (the error budget of D against R&P 1998), `ladders` (resolution
+    /// length scale), `moment_radii` (its stresslet and rotlet radii), `bias` (the error
+    /// budget of D against R&P 1998), `ladders` (resolution
     /// ladders with observed orders and GCIs); each at `--tier quick` or `full`.
     Report {
         /// Which report.
@@ -409,6 +410,10 @@ enum Report {
     /// against Hasimoto's periodic drag, per kernel.
     #[value(name = "hydrodynamic_radius", alias = "hydrodynamic-radius")]
     HydrodynamicRadius,
+    /// The stresslet and rotlet radii: a_S - a and a_R - a of a marker shell loaded with a
+    /// rigid sphere's straining or rotating traction, per kernel.
+    #[value(name = "moment_radii", alias = "moment-radii")]
+    MomentRadii,
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
     Bias,
@@ -424,6 +429,7 @@ impl Report {
             Report::Tradeoff => "tradeoff",
             Report::Extremes => "extremes",
             Report::HydrodynamicRadius => "hydrodynamic_radius",
+            Report::MomentRadii => "moment_radii",
             Report::Bias => "bias",
             Report::Ladders => "ladders",
         }
@@ -498,6 +504,15 @@ fn report(
                 "{} runs; report: {}",
                 ms.len(),
                 out.join("hydrodynamic_radius.md").display()
+            );
+            Ok(())
+        }
+        Report::MomentRadii => {
+            let ms = capsule_lbm::app::moment_radii::report(out, tier == Tier::Full, quiet)?;
+            println!(
+                "{} runs; report: {}",
+                ms.len(),
+                out.join("moment_radii.md").display()
             );
             Ok(())
         }

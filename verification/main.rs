@@ -24,6 +24,7 @@ mod fits_reference;
 mod helfrich;
 mod ibm_hydrodynamic_radius;
 mod ibm_identities;
+mod ibm_moment_radii;
 mod lbm_bad_input;
 mod lbm_conservation;
 mod lbm_couette;

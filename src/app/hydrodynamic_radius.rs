@@ -173,7 +173,7 @@ pub fn measure(case: &Case) -> Result<Measurement, String> {
 }
 
 /// The area each vertex stands for: a third of its triangles' areas.
-fn vertex_areas(mesh: &Mesh) -> Vec<Real> {
+pub(crate) fn vertex_areas(mesh: &Mesh) -> Vec<Real> {
     let mut a = vec![0.0; mesh.n_vertices()];
     for t in &mesh.triangles {
         let [p, q, r] = t.map(|i| mesh.vertices[i as usize]);

@@ -17,6 +17,7 @@ pub mod ensemble;
 pub mod extremes;
 pub mod hydrodynamic_radius;
 pub mod ladders;
+pub mod moment_radii;
 pub mod poiseuille;
 pub mod resources;
 pub mod run;
