@@ -2,6 +2,12 @@
 //! shear, 50 of recovery; 6·10^5 steps at the default τ = 1, about 40 minutes a run here) with a
 //! checkpoint every kt and VTK frames every 5 kt.
 //!
+//! The membrane is the 320-triangle icosphere (mesh level 2, edge ≈ 1.5 lattice spacings), not
+//! the default 1280 (edge 0.75): a mesh finer than the 4-point kernel resolves degrades over a
+//! long shear and folded an element at kt = 137.6 in the first soak, while at edge 1.5 the
+//! element area ratios held 0.95–1.17 to kt = 60 (`reports/soak/README.md`). The soak judges
+//! the run's resources and its resume, so it runs on the mesh that the long shear allows.
+//!
 //! Claims:
 //! - **Flat memory**: the median resident memory (sampled every half second) over the last
 //!   quarter of the run, before its final 2 % (the summary's fingerprint buffer), exceeds that
@@ -26,7 +32,7 @@ const BIN: &str = env!("CARGO_BIN_EXE_capsule");
 
 fn scene(kt: f64) -> String {
     format!(
-        "[capsule]\nradius = 5.0\nmesh_level = 3\n[protocol]\nshear_kt = {}\nrecovery_kt = {}\n[output]\ncheckpoint_every_kt = 1.0\nvtk_every_kt = 5.0\n",
+        "[capsule]\nradius = 5.0\nmesh_level = 2\n[protocol]\nshear_kt = {}\nrecovery_kt = {}\n[output]\ncheckpoint_every_kt = 1.0\nvtk_every_kt = 5.0\n",
         0.75 * kt,
         0.25 * kt
     )
