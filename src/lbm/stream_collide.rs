@@ -190,43 +190,28 @@ macro_rules! storage_passes {
                     // the row is `src[i] + x`, the destination of f*_j is `dst[j] + x`.
                     let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
                     let wall = rs.corr.iter().any(|c| *c != 0.0);
-                    let run = |x: usize| {
-                        let c = row0 + x;
-                        macro_rules! go {
-                            ($force:expr, $field:expr, $wall:expr) => {
-                                chunk::<T, $force, $field, GUO, $wall>(
-                                    &ptrs, c, x, fx, fy, fz, field, s_nu, &rates,
-                                )
-                            };
-                        }
-                        match (wall, force_on, field_on) {
-                            (true, true, true) => go!(FORCE, FIELD, true),
-                            (false, true, true) => go!(FORCE, FIELD, false),
-                            (true, false, true) => go!(false, FIELD, true),
-                            (false, false, true) => go!(false, FIELD, false),
-                            (true, true, false) => go!(FORCE, false, true),
-                            (false, true, false) => go!(FORCE, false, false),
-                            (true, false, false) => go!(false, false, true),
-                            (false, false, false) => go!(false, false, false),
-                        }
+                    let flush = pass == Pass::TwoArray;
+                    macro_rules! go {
+                        ($force:expr, $field:expr, $wall:expr) => {
+                            row_vector::<T, $force, $field, GUO, $wall>(
+                                &ptrs, row0, nx, flush, fx, fy, fz, field, s_nu, &rates,
+                            )
+                        };
+                    }
+                    let x = match (wall, force_on, field_on) {
+                        (true, true, true) => go!(FORCE, FIELD, true),
+                        (false, true, true) => go!(FORCE, FIELD, false),
+                        (true, false, true) => go!(false, FIELD, true),
+                        (false, false, true) => go!(false, FIELD, false),
+                        (true, true, false) => go!(FORCE, false, true),
+                        (false, true, false) => go!(FORCE, false, false),
+                        (true, false, false) => go!(false, false, true),
+                        (false, false, false) => go!(false, false, false),
                     };
                     scalar(0);
-                    let mut x = 1;
-                    while x + LANES < nx {
-                        run(x);
-                        x += LANES;
-                    }
-                    if pass == Pass::TwoArray {
-                        // One chunk flush with the end, overlapping the previous one: recomputing
-                        // a cell from the same inputs writes the same bits (the inputs are in the
-                        // other array).
-                        if x < nx - 1 {
-                            run(nx - 1 - LANES);
-                        }
-                    } else {
-                        // In place a cell's inputs are gone once it is written: no overlap.
-                        (x..nx - 1).for_each(scalar);
-                    }
+                    // In place a cell's inputs are gone once it is written: no overlapping
+                    // chunk, the cells the vector path left go one at a time.
+                    (x..nx - 1).for_each(scalar);
                     scalar(nx - 1);
                 };
                 // Small lattices run on the calling thread: waking the pool costs more than the
@@ -281,6 +266,48 @@ fn row_ptrs<T>(
         dst: dst_p,
         corr: rs.corr,
     }
+}
+
+/// The vector path of one row: cells 1, 1 + LANES, … while a whole chunk fits before the
+/// last cell; with `flush` (two arrays) one more chunk flush with the end, overlapping the
+/// previous one (recomputing a cell from the same inputs writes the same bits: the inputs are
+/// in the other array). Returns the first cell it left to the scalar path (`nx - 1` after a
+/// flush). Not inlined: one call per row keeps the kernel's loop as tight as inlined, and each
+/// variant is compiled once instead of once per match arm of every `sweep` (the library's
+/// release build: see the commit that made it so).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn row_vector<
+    T: Stored,
+    const FORCE: bool,
+    const FIELD: bool,
+    const GUO: bool,
+    const WALL: bool,
+>(
+    p: &RowPtrs<T>,
+    row0: usize,
+    nx: usize,
+    flush: bool,
+    fx: &[Real],
+    fy: &[Real],
+    fz: &[Real],
+    field: &[Real],
+    s_nu: Real,
+    rates: &Rates,
+) -> usize {
+    let run = |x: usize| {
+        chunk::<T, FORCE, FIELD, GUO, WALL>(p, row0 + x, x, fx, fy, fz, field, s_nu, rates)
+    };
+    let mut x = 1;
+    while x + LANES < nx {
+        run(x);
+        x += LANES;
+    }
+    if flush && x < nx - 1 {
+        run(nx - 1 - LANES);
+        x = nx - 1;
+    }
+    x
 }
 
 #[inline(always)]
