@@ -91,7 +91,7 @@ fn moment_radii_quick() {
 }
 
 #[test]
-#[ignore]
+#[ignore = "full tier: 58 measurements up to a = 16 in a 96^3 box, about 35 minutes of one core"]
 fn moment_radii_full() {
     let out = out_dir("moment_radii_full");
     let ms = moment_radii::report(&out, true, false).unwrap();
