@@ -32,11 +32,10 @@
 //! varying L; the drag is the imposed force, so only one number (V) has to converge. Stokes regime: the body force is chosen for a Reynolds number Re = U a/ν (given
 //! per case, 1e-3 by default), and the linearity is checked by a run at 10× the force.
 
+use super::shell::{run_until_steady, Shell};
 use crate::analysis::convergence::{bisect, fit_line};
-use crate::coupling::Window;
-use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4, Roma3};
+use crate::ibm::{Cosine4, DeltaKernel, Peskin4, Roma3};
 use crate::lbm::{viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
-use crate::membrane::Mesh;
 use crate::Real;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -154,15 +153,6 @@ pub fn radius_of_drag(f_reduced: Real, l: Real) -> Option<Real> {
     Some(0.5 * (lo + hi))
 }
 
-/// Steps between convergence checks.
-const CHECK_EVERY: u64 = 100;
-/// Converged when the sphere velocity changes by less than this (relative) over one check
-/// interval, three times in a row. The approach is geometric with the box's viscous time
-/// L²/(4π²ν) (≤ 320 steps at L = 64, τ = 1.5), so the change left is ≲ 3.2× this (3e-7 of V: ≲ 3e-7 a in a_h).
-const U_TOL: Real = 1e-7;
-/// Give up after this many steps.
-const MAX_STEPS: u64 = 200_000;
-
 /// Measures the hydrodynamic radius of one case (see the module docs).
 pub fn measure(case: &Case) -> Result<Measurement, String> {
     match case.kernel {
@@ -172,46 +162,13 @@ pub fn measure(case: &Case) -> Result<Measurement, String> {
     }
 }
 
-/// The area each vertex stands for: a third of its triangles' areas.
-pub(crate) fn vertex_areas(mesh: &Mesh) -> Vec<Real> {
-    let mut a = vec![0.0; mesh.n_vertices()];
-    for t in &mesh.triangles {
-        let [p, q, r] = t.map(|i| mesh.vertices[i as usize]);
-        let area = 0.5 * (q - p).cross(&(r - p)).norm();
-        for i in t {
-            a[*i as usize] += area / 3.0;
-        }
-    }
-    a
-}
-
 fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let start = Instant::now();
     let l = case.l;
     let lr = l as Real;
-    let mesh = Mesh::icosphere(case.mesh_level, case.a).map_err(|e| e.to_string())?;
-    let centre = Vector3::new(
-        lr / 2.0 + case.offset[0],
-        lr / 2.0 + case.offset[1],
-        lr / 2.0 + case.offset[2],
-    );
-    let markers: Vec<Vector3<Real>> = mesh.vertices.iter().map(|v| v + centre).collect();
-    let n = markers.len();
-    let mut edge_sum = 0.0;
-    let mut edges = 0usize;
-    for t in &mesh.triangles {
-        for k in 0..3 {
-            let (p, q) = (t[k] as usize, t[(k + 1) % 3] as usize);
-            edge_sum += (mesh.vertices[p] - mesh.vertices[q]).norm();
-            edges += 1;
-        }
-    }
-    let mean_edge = edge_sum / edges as Real;
-    let areas = vertex_areas(&mesh);
-    let total_area: Real = areas.iter().sum();
-
-    let dims = Dims::new(l, l, l);
-    let params = LatticeParams::new(dims, case.tau, Boundary::Periodic);
+    let mut shell = Shell::new(case.mesh_level, case.a, l, case.offset)?;
+    let n = shell.areas.len();
+    let params = LatticeParams::new(Dims::new(l, l, l), case.tau, Boundary::Periodic);
     let mut lat = Lattice::new(params).map_err(|e| e.to_string())?;
     let nu = viscosity_of_rate(1.0 / case.tau);
     let mu = nu; // ρ = 1
@@ -225,77 +182,28 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     // sphere in Stokes flow), spread once with eq. 2.8, and the uniform back force −F/L³ on
     // every node (the mean pressure gradient of the sedimenting array): the total force is
     // zero, so the mean velocity stays zero.
-    let forces: Vec<Vector3<Real>> = areas
+    let forces: Vec<Vector3<Real>> = shell
+        .areas
         .iter()
-        .map(|ac| Vector3::new(drag * ac / total_area, 0.0, 0.0))
+        .map(|ac| Vector3::new(drag * ac / shell.total_area, 0.0, 0.0))
         .collect();
-    let d3 = [l, l, l];
-    let w = Window::around(&markers, 3.0, d3).map_err(|e| e.to_string())?;
-    let grid: Grid = w.grid();
-    let o = Vector3::new(
-        w.origin[0] as Real,
-        w.origin[1] as Real,
-        w.origin[2] as Real,
-    );
-    let local: Vec<Vector3<Real>> = markers.iter().map(|x| x - o).collect();
-    let mut f_box: [Vec<Real>; 3] = [vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]];
-    {
-        let [fx, fy, fz] = &mut f_box;
-        ibm::spread::<K>(&grid, &local, &forces, [fx, fy, fz]);
-    }
-    {
-        let field = lat.force_mut();
-        field[0].iter_mut().for_each(|v| *v = -g);
-        let fb = &f_box;
-        w.for_each(d3, |li, c| {
-            field[0][c] += fb[0][li];
-            field[1][c] += fb[1][li];
-            field[2][c] += fb[2][li];
-        });
-    }
-    let mut u_box: [Vec<Real>; 3] = [vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]];
+    lat.force_mut()[0].iter_mut().for_each(|v| *v = -g);
+    shell.add_forces::<K>(&mut lat, &forces);
     let mut vel = vec![Vector3::zeros(); n];
-
-    let mut v_prev = Real::NAN;
-    let mut calm = 0;
-    let mut steps = 0u64;
-    let mut last_change = Real::INFINITY;
     let mut v_sphere = 0.0;
-    while steps < MAX_STEPS {
-        lat.step();
-        steps += 1;
-        if steps % CHECK_EVERY == 0 {
-            // Eq. 2.6: the velocity the membrane would move with, u = (j + F/2)/ρ, averaged
-            // over the shell with the vertex areas.
-            {
-                let [ux, uy, uz] = &mut u_box;
-                lat.velocity_box(w.origin, w.size, [ux, uy, uz]);
-            }
-            let u = [&u_box[0][..], &u_box[1][..], &u_box[2][..]];
-            ibm::interpolate::<K>(&grid, u, &local, &mut vel);
-            v_sphere = vel.iter().zip(&areas).map(|(v, a)| v.x * a).sum::<Real>() / total_area;
-            if !v_sphere.is_finite() {
-                return Err(format!("a = {}, L = {l}: diverged at step {steps}", case.a));
-            }
-            last_change = ((v_sphere - v_prev) / v_sphere).abs();
-            v_prev = v_sphere;
-            if last_change < U_TOL {
-                calm += 1;
-                if calm >= 3 {
-                    break;
-                }
-            } else {
-                calm = 0;
-            }
-        }
-    }
-    if calm < 3 {
-        return Err(format!(
-            "a = {}, L = {l}, {}: not converged in {MAX_STEPS} steps (dV/V = {last_change:e})",
-            case.a,
-            case.kernel.name()
-        ));
-    }
+    // Eq. 2.6: the velocity the membrane would move with, u = (j + F/2)/ρ, averaged over the
+    // shell with the vertex areas, until it stops changing.
+    let (steps, last_change) = run_until_steady(&mut lat, |lat, _| {
+        shell.velocities::<K>(lat, &mut vel);
+        v_sphere = vel
+            .iter()
+            .zip(&shell.areas)
+            .map(|(v, a)| v.x * a)
+            .sum::<Real>()
+            / shell.total_area;
+        Ok(v_sphere)
+    })
+    .map_err(|e| format!("a = {}, L = {l}, {}: {e}", case.a, case.kernel.name()))?;
     // The mean velocity is zero by momentum conservation; the sphere's velocity is taken
     // relative to it (round-off only).
     let p = lat.total_momentum();
@@ -312,7 +220,7 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     Ok(Measurement {
         case: case.clone(),
         markers: n,
-        mean_edge,
+        mean_edge: shell.mean_edge,
         steps,
         g,
         drag,
@@ -637,6 +545,7 @@ pub(crate) fn markdown(ms: &[Measurement], full: bool) -> String {
 #[cfg(test)]
 mod tests {
     use super::*;
+    use crate::membrane::Mesh;
 
     #[test]
     fn series_matches_zick_homsy() {

@@ -21,4 +21,5 @@ pub mod moment_radii;
 pub mod poiseuille;
 pub mod resources;
 pub mod run;
+mod shell;
 pub mod tradeoff;

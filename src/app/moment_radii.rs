@@ -36,11 +36,10 @@
 //! L = 4a on; the strain does not (see [`boxes`]), so its radius is taken from boxes of 8a and
 //! 12a where they were run, and the smaller pair's error is stated beside it.
 
-use super::hydrodynamic_radius::{level_for, vertex_areas, KernelKind};
-use crate::coupling::Window;
-use crate::ibm::{self, Cosine4, DeltaKernel, Grid, Peskin4, Roma3};
+use super::hydrodynamic_radius::{level_for, KernelKind};
+use super::shell::{run_until_steady, Shell};
+use crate::ibm::{Cosine4, DeltaKernel, Peskin4, Roma3};
 use crate::lbm::{viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
-use crate::membrane::Mesh;
 use crate::Real;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -117,14 +116,6 @@ pub struct Measurement {
     pub wall_seconds: Real,
 }
 
-/// Steps between convergence checks.
-const CHECK_EVERY: u64 = 100;
-/// Converged when the response changes by less than this (relative) over one check interval,
-/// three times in a row (the approach is geometric on the box's viscous time, as for the drag).
-const TOL: Real = 1e-7;
-/// Give up after this many steps.
-const MAX_STEPS: u64 = 200_000;
-
 /// Measures one case (see the module docs).
 pub fn measure(case: &Case) -> Result<Measurement, String> {
     match case.kernel {
@@ -176,105 +167,42 @@ pub(crate) fn response_of(load: Load, g: &Matrix3<Real>) -> Real {
 fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let start = Instant::now();
     let l = case.l;
-    let lr = l as Real;
-    let mesh = Mesh::icosphere(case.mesh_level, case.a).map_err(|e| e.to_string())?;
-    let centre = Vector3::new(lr / 2.0, lr / 2.0, lr / 2.0);
-    let markers: Vec<Vector3<Real>> = mesh.vertices.iter().map(|v| v + centre).collect();
-    let n = markers.len();
-    let mut edge_sum = 0.0;
-    for t in &mesh.triangles {
-        for k in 0..3 {
-            let (p, q) = (t[k] as usize, t[(k + 1) % 3] as usize);
-            edge_sum += (mesh.vertices[p] - mesh.vertices[q]).norm();
-        }
-    }
-    let mean_edge = edge_sum / (3 * mesh.triangles.len()) as Real;
-    let areas = vertex_areas(&mesh);
-    let total_area: Real = areas.iter().sum();
-
+    let mut shell = Shell::new(case.mesh_level, case.a, l, [0.0; 3])?;
     let params = LatticeParams::new(Dims::new(l, l, l), case.tau, Boundary::Periodic);
     let mut lat = Lattice::new(params).map_err(|e| e.to_string())?;
     let mu = viscosity_of_rate(1.0 / case.tau); // ρ = 1
                                                 // The imposed rate for the target Re: surface speed U = rate · a, Re = U a/ν.
     let rate = case.re * mu / (case.a * case.a);
-    let mut forces: Vec<Vector3<Real>> = mesh
-        .vertices
+    let offsets: Vec<Vector3<Real>> = shell.mesh.vertices.clone();
+    let mut forces: Vec<Vector3<Real>> = offsets
         .iter()
-        .zip(&areas)
+        .zip(&shell.areas)
         .map(|(v, ac)| unit_traction(case.load, &(v / v.norm())) * (mu * rate * ac))
         .collect();
     // The icosphere's vertices come in antipodal pairs, so the net force is zero up to
     // round-off; it is removed exactly (spread as a uniform share per marker area).
     let net: Vector3<Real> = forces.iter().sum();
-    for (f, ac) in forces.iter_mut().zip(&areas) {
-        *f -= net * (ac / total_area);
+    for (f, ac) in forces.iter_mut().zip(&shell.areas) {
+        *f -= net * (ac / shell.total_area);
     }
-    let d3 = [l, l, l];
-    let w = Window::around(&markers, 3.0, d3).map_err(|e| e.to_string())?;
-    let grid: Grid = w.grid();
-    let o = Vector3::new(
-        w.origin[0] as Real,
-        w.origin[1] as Real,
-        w.origin[2] as Real,
-    );
-    let local: Vec<Vector3<Real>> = markers.iter().map(|x| x - o).collect();
-    let mut f_box: [Vec<Real>; 3] = [vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]];
-    {
-        let [fx, fy, fz] = &mut f_box;
-        ibm::spread::<K>(&grid, &local, &forces, [fx, fy, fz]);
-    }
-    {
-        let field = lat.force_mut();
-        let fb = &f_box;
-        w.for_each(d3, |li, c| {
-            field[0][c] += fb[0][li];
-            field[1][c] += fb[1][li];
-            field[2][c] += fb[2][li];
-        });
-    }
-    let offsets: Vec<Vector3<Real>> = mesh.vertices.clone();
-    let mut u_box: [Vec<Real>; 3] = [vec![0.0; w.len()], vec![0.0; w.len()], vec![0.0; w.len()]];
-    let mut vel = vec![Vector3::zeros(); n];
-    let (mut prev, mut calm, mut steps) = (Real::NAN, 0, 0u64);
-    let (mut last_change, mut response) = (Real::INFINITY, 0.0);
-    let mut g = Matrix3::zeros();
-    let mut u0 = Vector3::zeros();
-    while steps < MAX_STEPS {
-        lat.step();
-        steps += 1;
-        if steps % CHECK_EVERY != 0 {
-            continue;
-        }
-        {
-            let [ux, uy, uz] = &mut u_box;
-            lat.velocity_box(w.origin, w.size, [ux, uy, uz]);
-        }
-        let u = [&u_box[0][..], &u_box[1][..], &u_box[2][..]];
-        ibm::interpolate::<K>(&grid, u, &local, &mut vel);
-        (u0, g) = fit_linear(&offsets, &vel, &areas).ok_or("singular marker moments")?;
+    shell.add_forces::<K>(&mut lat, &forces);
+    let mut vel = vec![Vector3::zeros(); offsets.len()];
+    let (mut u0, mut g) = (Vector3::zeros(), Matrix3::zeros());
+    let mut response = 0.0;
+    let (steps, last_change) = run_until_steady(&mut lat, |lat, _| {
+        shell.velocities::<K>(lat, &mut vel);
+        (u0, g) = fit_linear(&offsets, &vel, &shell.areas).ok_or("singular marker moments")?;
         response = response_of(case.load, &g);
-        if !response.is_finite() {
-            return Err(format!("a = {}, L = {l}: diverged at step {steps}", case.a));
-        }
-        last_change = ((response - prev) / response).abs();
-        prev = response;
-        if last_change < TOL {
-            calm += 1;
-            if calm >= 3 {
-                break;
-            }
-        } else {
-            calm = 0;
-        }
-    }
-    if calm < 3 {
-        return Err(format!(
-            "a = {}, L = {l}, {} {}: not converged in {MAX_STEPS} steps (change {last_change:e})",
+        Ok(response)
+    })
+    .map_err(|e| {
+        format!(
+            "a = {}, L = {l}, {} {}: {e}",
             case.a,
             case.kernel.name(),
             case.load.name()
-        ));
-    }
+        )
+    })?;
     let nonlinear = offsets
         .iter()
         .zip(&vel)
@@ -285,7 +213,7 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let radius = case.a / compliance.cbrt();
     Ok(Measurement {
         case: case.clone(),
-        mean_edge,
+        mean_edge: shell.mean_edge,
         steps,
         imposed: rate,
         response,
@@ -597,7 +525,9 @@ pub(crate) fn markdown(ms: &[Measurement], full: bool) -> String {
 
 #[cfg(test)]
 mod tests {
+    use super::super::shell::vertex_areas;
     use super::*;
+    use crate::membrane::Mesh;
 
     /// The tractions carry the moments of the rigid sphere: over the unit icosphere,
     /// Σ A x f = (20/3)π E₀ (strain) and Σ A x × f = 8π Ω₀ (rotation), to the mesh's
