@@ -40,7 +40,14 @@ fn sweep_matches_reference(make: impl Fn() -> Lattice) -> bool {
 
 #[test]
 fn fast_sweep_equals_reference_step_bitwise() {
-    let dims = Dims::new(23, 9, 5);
+    // Row lengths: the vector path's last chunk overlaps the one before by 1, 3, 2 and 0 lanes
+    // (nx = 23, 25, 10, 8); nx = 5 is shorter than two chunks and goes through the gather.
+    for dims in [23, 25, 10, 8, 5].map(|nx| Dims::new(nx, 9, 5)) {
+        fast_sweep_equals_reference_step_at(dims);
+    }
+}
+
+fn fast_sweep_equals_reference_step_at(dims: Dims) {
     for (precision, stream) in STORAGES {
         for boundary in [Boundary::shear(0.003, dims.ny), Boundary::Periodic] {
             for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
@@ -55,8 +62,8 @@ fn fast_sweep_equals_reference_step_bitwise() {
                     };
                     assert!(
                         sweep_matches_reference(make),
-                        "{precision:?} {stream:?} {boundary:?} {forcing:?} force={force} \
-                         field={field}: sweep differs from the reference"
+                        "{dims:?} {precision:?} {stream:?} {boundary:?} {forcing:?} \
+                         force={force} field={field}: sweep differs from the reference"
                     );
                 }
             }
@@ -66,8 +73,8 @@ fn fast_sweep_equals_reference_step_bitwise() {
 
 #[test]
 fn in_place_and_two_array_streaming_give_the_same_bits() {
-    // Rows narrower than a vector chunk plus the two face cells take the scalar path only:
-    // cover both (nx = 5 and 23) and an odd and even number of steps.
+    // Rows shorter than two vector chunks go through the gather only: cover both (nx = 5 and
+    // 23) and an odd and even number of steps.
     for dims in [Dims::new(23, 9, 5), Dims::new(5, 6, 4)] {
         for precision in [Precision::F64, Precision::F32] {
             let make = |stream| {

@@ -30,7 +30,7 @@ pub(crate) use super::params::{checked_rate, MAX_TAU, MIN_TAU_EXCESS};
 pub use super::params::{
     Boundary, Dims, LatticeParams, LbmError, Precision, StreamPattern, MAX_WALL_SPEED,
 };
-use super::rows::{row_sources, RowSources};
+use super::rows::{row_table, RowSources};
 pub(crate) use super::storage::population_stride;
 use super::storage::{alloc_array, Pops, Storage, Stored};
 use super::stream_collide::{self, Inputs, Pass};
@@ -55,6 +55,8 @@ pub struct Lattice {
     /// Per row: may the row's rate field differ from the uniform s_ν? Rows marked false are
     /// swept with s_ν (bitwise the same when their field holds s_ν, without reading it).
     s_nu_rows: Vec<bool>,
+    /// Where each row pulls its populations from ([`row_table`] of `params`).
+    rows: Vec<RowSources>,
     time: u64,
 }
 
@@ -79,6 +81,7 @@ impl Lattice {
             force_rows: vec![true; params.dims.ny * params.dims.nz],
             s_nu_field: None,
             s_nu_rows: vec![true; params.dims.ny * params.dims.nz],
+            rows: row_table(&params),
             time: 0,
         };
         lat.set_equilibrium(|_, _, _| (1.0, [0.0; 3]));
@@ -229,9 +232,9 @@ impl Lattice {
         Ok(())
     }
 
-    /// Where row (y, z) pulls each population from; see [`row_sources`].
+    /// Where row (y, z) pulls each population from; see [`super::rows::row_sources`].
     pub(crate) fn row_sources(&self, y: usize, z: usize) -> RowSources {
-        row_sources(&self.params, y, z)
+        self.rows[y + self.params.dims.ny * z]
     }
 
     /// Pre-collision populations of cell `cell` (at x in the row of `rs`) from the array `a`
@@ -391,6 +394,7 @@ impl Lattice {
         };
         p.validate()?;
         self.params = p;
+        self.rows = row_table(&p);
         Ok(())
     }
 
@@ -560,10 +564,12 @@ impl Lattice {
             force_rows,
             s_nu_field,
             s_nu_rows,
+            rows,
             ..
         } = self;
         let inp = Inputs {
             params,
+            rows,
             force: force.as_ref(),
             field: s_nu_field.as_deref(),
             s_nu: *s_nu,

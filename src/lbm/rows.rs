@@ -14,6 +14,18 @@ pub(crate) struct RowSources {
     pub base: [usize; Q],
     pub shift: [isize; Q],
     pub(crate) corr: [Real; Q],
+    /// Some `corr` is non-zero (a moving wall next to the row).
+    pub(crate) wall: bool,
+}
+
+/// [`row_sources`] of every row (y + ny z): built once per set of lattice parameters, so a
+/// step does not recompute them (at a = 5 the per-row set-up was 13 % of a one-thread run,
+/// rows being 50 cells long).
+pub(crate) fn row_table(params: &LatticeParams) -> Vec<RowSources> {
+    let d = params.dims;
+    (0..d.ny * d.nz)
+        .map(|r| row_sources(params, r % d.ny, r / d.ny))
+        .collect()
 }
 
 /// Where row (y, z) pulls each population from (periodic wrap in y and z, bounce-back at
@@ -27,6 +39,7 @@ pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSour
         base: [0; Q],
         shift: [0; Q],
         corr: [0.0; Q],
+        wall: false,
     };
     // |c_i| <= 1: one conditional add or subtract wraps, where `rem_euclid` divided (two
     // integer divisions per population and row, at every step: 8 % of a one-thread run at
@@ -70,6 +83,7 @@ pub(crate) fn row_sources(params: &LatticeParams, y: usize, z: usize) -> RowSour
                 let cu =
                     C[i][0] as Real * uw[0] + C[i][1] as Real * uw[1] + C[i][2] as Real * uw[2];
                 rs.corr[i] = 6.0 * W[i] * cu;
+                rs.wall |= rs.corr[i] != 0.0;
             }
         }
     }

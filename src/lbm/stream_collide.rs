@@ -20,17 +20,18 @@
 //! This is the AA pattern of Bailey et al. (2009), with the walls' slots placed so that
 //! both passes keep "one cell, its own slots".
 //!
-//! Inside a row the interior cells go `LANES` at a time through the lane-generic kernel (same
-//! arithmetic per lane as the scalar kernel); the two cells next to the periodic x faces take
-//! the scalar path with wrap-around. The force field and viscosity field are compile-time
-//! options, so a run without them does not pay for them; so is the storage type
+//! Inside a row the cells go `LANES` at a time through the lane-generic kernel (same
+//! arithmetic per lane as the scalar kernel), the first and last chunk loading and storing
+//! their wrapping slots (the periodic x faces) one lane at a time; rows shorter than two
+//! chunks go through the same kernel as a gather. The force field and viscosity field are
+//! compile-time options, so a run without them does not pay for them; so is the storage type
 //! (`Stored`: f64, or f32 deviations loaded to f64 before the kernel).
 
 use super::d3q19::{OPP, Q, W};
 use super::lanes::{Lane, Lanes};
 use super::mrt::{collide, Forcing, Rates};
 use super::params::LatticeParams;
-use super::rows::{row_sources, RowSources};
+use super::rows::RowSources;
 use super::storage::{Stored, LANES};
 use crate::Real;
 use rayon::prelude::*;
@@ -49,6 +50,8 @@ pub(crate) enum Pass {
 /// What a pass reads besides the populations.
 pub(crate) struct Inputs<'a> {
     pub(crate) params: &'a LatticeParams,
+    /// Where each row pulls its populations from (`rows::row_table` of `params`).
+    pub(crate) rows: &'a [RowSources],
     pub force: Option<&'a [Vec<Real>; 3]>,
     pub field: Option<&'a [Real]>,
     pub s_nu: Real,
@@ -148,7 +151,7 @@ macro_rules! storage_passes {
                     let force_on = FORCE && inp.force_rows[r];
                     // Likewise rows whose rate field holds the uniform s_ν are swept with s_ν.
                     let field_on = FIELD && inp.field_rows[r];
-                    let rs = &row_sources(params, r % dims.ny, r / dims.ny);
+                    let rs = &inp.rows[r];
                     let row0 = r * nx;
                     let read_at = |i: usize, x: usize| match pass {
                         Pass::TwoArray | Pass::Neighbour => rs.at(i, x, nx),
@@ -158,47 +161,60 @@ macro_rules! storage_passes {
                         Pass::TwoArray | Pass::Local => j * n + row0 + x,
                         Pass::Neighbour => rs.at(OPP[j], x, nx),
                     };
-                    let scalar = |x: usize| {
-                        let c = row0 + x;
-                        let mut f = [0.0; Q];
-                        for i in 0..Q {
-                            let k = read_at(i, x);
-                            debug_assert!(k < Q * n);
-                            // SAFETY: k < Q * stride (row_sources stays inside the arrays) and
-                            // the slot belongs to this cell only (module docs).
-                            f[i] = T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i];
+                    // Rows shorter than 2 LANES go through the vector kernel as a gather: lane
+                    // l loads and stores the slots of cell xs[l] (one to LANES cells; unused
+                    // lanes repeat the first cell and are not stored). Each lane does the
+                    // scalar kernel's arithmetic, so a cell's bits do not depend on the path.
+                    let gather = |xs: &[usize]| {
+                        type V = Lanes<LANES>;
+                        let lane_x: [usize; LANES] =
+                            std::array::from_fn(|l| xs[if l < xs.len() { l } else { 0 }]);
+                        let mut f = [V::splat(0.0); Q];
+                        for (i, fi) in f.iter_mut().enumerate() {
+                            *fi = Lanes(std::array::from_fn(|l| {
+                                let k = read_at(i, lane_x[l]);
+                                debug_assert!(k < Q * n);
+                                // SAFETY: k < Q * stride (row_sources stays inside the
+                                // arrays) and the slot belongs to this cell only (module docs).
+                                T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i]
+                            }));
                         }
+                        let at = |a: &[Real]| Lanes(std::array::from_fn(|l| a[row0 + lane_x[l]]));
                         let force = if force_on {
-                            [fx[c], fy[c], fz[c]]
+                            [at(fx), at(fy), at(fz)]
                         } else {
-                            [0.0; 3]
+                            [V::splat(0.0); 3]
                         };
-                        let s = if field_on { field[c] } else { s_nu };
-                        collide::<Real, GUO>(&mut f, force, s, &rates);
+                        let s = if field_on { at(field) } else { V::splat(s_nu) };
+                        collide::<V, GUO>(&mut f, force, s, &rates);
                         for (j, v) in f.iter().enumerate() {
-                            let k = write_at(j, x);
-                            debug_assert!(k < Q * n);
-                            // SAFETY: as for the reads: in bounds, and this cell's slot.
-                            unsafe { *dst.0.add(k) = T::store(*v, W[j]) };
+                            for (l, &x) in xs.iter().enumerate() {
+                                let k = write_at(j, x);
+                                debug_assert!(k < Q * n);
+                                // SAFETY: as for the reads: in bounds, and this cell's slot.
+                                unsafe { *dst.0.add(k) = T::store(v.0[l], W[j]) };
+                            }
                         }
                     };
-                    if nx < LANES + 2 {
-                        (0..nx).for_each(scalar);
+                    if nx < 2 * LANES {
+                        let mut all = [0usize; 2 * LANES];
+                        for (l, x) in all.iter_mut().zip(0..nx) {
+                            *l = x;
+                        }
+                        all[..nx].chunks(LANES).for_each(gather);
                         return;
                     }
-                    // Cells 1..nx-1 need no wrap in x. The source of population i for cell x of
-                    // the row is `src[i] + x`, the destination of f*_j is `dst[j] + x`.
-                    let ptrs = row_ptrs(pass, rs, src, dst, n, row0);
-                    let wall = rs.corr.iter().any(|c| *c != 0.0);
+                    let ptrs = row_ptrs(pass, rs, src, dst, n, row0, nx);
+                    let wall = rs.wall;
                     let flush = pass == Pass::TwoArray;
                     macro_rules! go {
                         ($force:expr, $field:expr, $wall:expr) => {
                             row_vector::<T, $force, $field, GUO, $wall>(
-                                &ptrs, row0, nx, flush, fx, fy, fz, field, s_nu, &rates,
+                                &ptrs, row0, flush, fx, fy, fz, field, s_nu, &rates,
                             )
                         };
                     }
-                    let x = match (wall, force_on, field_on) {
+                    match (wall, force_on, field_on) {
                         (true, true, true) => go!(FORCE, FIELD, true),
                         (false, true, true) => go!(FORCE, FIELD, false),
                         (true, false, true) => go!(false, FIELD, true),
@@ -207,12 +223,7 @@ macro_rules! storage_passes {
                         (false, true, false) => go!(FORCE, false, false),
                         (true, false, false) => go!(false, false, true),
                         (false, false, false) => go!(false, false, false),
-                    };
-                    scalar(0);
-                    // In place a cell's inputs are gone once it is written: no overlapping
-                    // chunk, the cells the vector path left go one at a time.
-                    (x..nx - 1).for_each(scalar);
-                    scalar(nx - 1);
+                    }
                 };
                 // Small lattices run on the calling thread: waking the pool costs more than the
                 // work. Either way each row is computed the same, so the result does not depend
@@ -230,11 +241,35 @@ storage_passes!(wide, f64);
 storage_passes!(narrow, f32);
 
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
-/// `src[i] + x`, the destination of f*_j is `dst[j] + x`.
-struct RowPtrs<T> {
+/// `src[i] + x`, the destination of f*_j is `dst[j] + x`, except where that runs off the
+/// row's ends: a population with `src_shift[i] = 1` reads cell x − 1, which for cell 0 is
+/// cell nx − 1 (`src[i] + nx`), one with `src_shift[i] = -1` reads cell x + 1, for cell nx − 1
+/// cell 0 (`src[i] + x − nx`); likewise the writes with `dst_shift`.
+struct RowPtrs<'a, T> {
     src: [*const T; Q],
     dst: [*mut T; Q],
-    corr: [Real; Q],
+    rs: &'a RowSources,
+    pass: Pass,
+    nx: usize,
+}
+
+impl<T> RowPtrs<'_, T> {
+    /// How far population i's source slot lies behind its cell in x (`src` above).
+    #[inline(always)]
+    fn src_shift(&self, i: usize) -> isize {
+        match self.pass {
+            Pass::TwoArray | Pass::Neighbour => self.rs.shift[i],
+            Pass::Local => 0,
+        }
+    }
+    /// Likewise for the destination of f*_j.
+    #[inline(always)]
+    fn dst_shift(&self, j: usize) -> isize {
+        match self.pass {
+            Pass::Neighbour => self.rs.shift[OPP[j]],
+            Pass::TwoArray | Pass::Local => 0,
+        }
+    }
 }
 
 #[inline]
@@ -245,36 +280,66 @@ fn row_ptrs<T>(
     dst: Ptr<T>,
     n: usize,
     row0: usize,
-) -> RowPtrs<T> {
+    nx: usize,
+) -> RowPtrs<'_, T> {
     // wrapping_*: the offsets of a row's first cell may lie one before an array's start
-    // (x − shift at x = 0); only cells 1..nx-1 are dereferenced.
+    // (x − shift at x = 0); the edge chunks dereference the wrapped slot instead.
     let pull: [*mut T; Q] =
         std::array::from_fn(|i| src.0.wrapping_offset(rs.base[i] as isize - rs.shift[i]));
-    let (src_p, dst_p): ([*mut T; Q], [*mut T; Q]) = match pass {
-        Pass::TwoArray => (
-            pull,
-            std::array::from_fn(|j| dst.0.wrapping_add(j * n + row0)),
-        ),
+    let own =
+        |p: Ptr<T>| -> [*mut T; Q] { std::array::from_fn(|j| p.0.wrapping_add(j * n + row0)) };
+    let (src_p, dst_p) = match pass {
+        Pass::TwoArray => (pull, own(dst)),
         Pass::Neighbour => (pull, std::array::from_fn(|j| pull[OPP[j]])),
         Pass::Local => (
             std::array::from_fn(|i| src.0.wrapping_add(OPP[i] * n + row0)),
-            std::array::from_fn(|j| dst.0.wrapping_add(j * n + row0)),
+            own(dst),
         ),
     };
     RowPtrs {
         src: src_p.map(|p| p as *const T),
         dst: dst_p,
-        corr: rs.corr,
+        rs,
+        pass,
+        nx,
     }
 }
 
-/// The vector path of one row: cells 1, 1 + LANES, … while a whole chunk fits before the
-/// last cell; with `flush` (two arrays) one more chunk flush with the end, overlapping the
-/// previous one (recomputing a cell from the same inputs writes the same bits: the inputs are
-/// in the other array). Returns the first cell it left to the scalar path (`nx - 1` after a
-/// flush). Not inlined: one call per row keeps the kernel's loop as tight as inlined, and each
-/// variant is compiled once instead of once per match arm of every `sweep` (the library's
-/// release build: see the commit that made it so).
+/// Which end of the row a chunk touches: its cells' neighbours in x wrap around there.
+#[derive(Clone, Copy, PartialEq, Eq)]
+enum Edge {
+    /// Cells x..x+LANES, none at an end.
+    Inner,
+    /// Cells 0..LANES: lane 0's neighbour x − 1 is cell nx − 1.
+    First,
+    /// Cells nx − LANES..nx: the last lane's neighbour x + 1 is cell 0.
+    Last,
+}
+
+impl Edge {
+    /// For a chunk of `width` lanes: the lane whose slot for a population of this shift
+    /// wraps, and by how much.
+    #[inline(always)]
+    fn wraps(self, shift: isize, nx: usize, width: usize) -> Option<(usize, isize)> {
+        match self {
+            Edge::First if shift == 1 => Some((0, nx as isize)),
+            Edge::Last if shift == -1 => Some((width - 1, -(nx as isize))),
+            _ => None,
+        }
+    }
+}
+
+/// The vector path of one row of `nx >= 2 LANES` cells: cells 0, LANES, 2 LANES, … while a
+/// whole chunk fits before the last cell, then the rest of the row (1 to LANES cells). With
+/// `flush` (two arrays) the rest is one whole chunk flush with the end, overlapping the one
+/// before (recomputing a cell from the same inputs writes the same bits: the inputs are in
+/// the other array); in place it is a chunk of as many lanes as cells left, loaded and stored
+/// one lane at a time (an overlapping chunk there would load the slots the chunk before had
+/// just stored at another offset, which stalls store forwarding: 12 % slower at a = 5). The
+/// two end chunks load and store their wrapping slots one lane at a time. Not inlined: one
+/// call per row keeps the kernel's loop as tight as inlined, and each variant is compiled
+/// once instead of once per match arm of every `sweep` (the library's release build: see the
+/// commit that made it so).
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn row_vector<
@@ -284,9 +349,8 @@ fn row_vector<
     const GUO: bool,
     const WALL: bool,
 >(
-    p: &RowPtrs<T>,
+    p: &RowPtrs<'_, T>,
     row0: usize,
-    nx: usize,
     flush: bool,
     fx: &[Real],
     fy: &[Real],
@@ -294,28 +358,45 @@ fn row_vector<
     field: &[Real],
     s_nu: Real,
     rates: &Rates,
-) -> usize {
-    let run = |x: usize| {
-        chunk::<T, FORCE, FIELD, GUO, WALL>(p, row0 + x, x, fx, fy, fz, field, s_nu, rates)
+) {
+    let nx = p.nx;
+    debug_assert!(nx >= 2 * LANES);
+    let run = |x: usize, width: usize, edge: Edge| {
+        chunk::<T, FORCE, FIELD, GUO, WALL>(
+            p,
+            row0 + x,
+            x,
+            width,
+            edge,
+            fx,
+            fy,
+            fz,
+            field,
+            s_nu,
+            rates,
+        )
     };
-    let mut x = 1;
+    run(0, LANES, Edge::First);
+    let mut x = LANES;
     while x + LANES < nx {
-        run(x);
+        run(x, LANES, Edge::Inner);
         x += LANES;
     }
-    if flush && x < nx - 1 {
-        run(nx - 1 - LANES);
-        x = nx - 1;
+    if flush {
+        run(nx - LANES, LANES, Edge::Last);
+    } else {
+        run(x, nx - x, Edge::Last);
     }
-    x
 }
 
 #[inline(always)]
 #[allow(clippy::too_many_arguments)]
 fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const WALL: bool>(
-    p: &RowPtrs<T>,
+    p: &RowPtrs<'_, T>,
     c: usize,
     x: usize,
+    width: usize,
+    edge: Edge,
     fx: &[Real],
     fy: &[Real],
     fz: &[Real],
@@ -324,35 +405,65 @@ fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const
     rates: &Rates,
 ) {
     type V = Lanes<LANES>;
-    // Bounds: the caller keeps 1 <= x and x + LANES < nx, so every shifted read x - shift of
-    // the row's source rows lies in [0, nx), and c..c+LANES are cells of this row.
-    debug_assert!(x >= 1);
+    // Bounds: the caller keeps x + LANES <= nx (x + width = nx for a narrower chunk); a slot
+    // before the row's start (x − shift at x = 0) or past its end (at x = nx) is wrapped by
+    // `edge`, so every slot read lies in the row's source rows, and c..c+LANES are cells of
+    // this row. Lanes past `width` repeat lane 0 and are not stored.
+    let nx = p.nx;
     let mut f = [V::splat(0.0); Q];
-    for i in 0..Q {
-        // SAFETY: see the bound above; the LANES slots belong to cells c..c+LANES only.
-        let v = unsafe { T::load_lanes(p.src[i].wrapping_add(x), W[i]) };
-        f[i] = if WALL { v + V::splat(p.corr[i]) } else { v };
+    for (i, fi) in f.iter_mut().enumerate() {
+        let q = p.src[i].wrapping_add(x);
+        let v = match edge.wraps(p.src_shift(i), nx, width) {
+            // SAFETY: see the bound above; the LANES slots belong to cells c..c+LANES only.
+            None if width == LANES => unsafe { T::load_lanes(q, W[i]) },
+            wrap => Lanes(std::array::from_fn(|l| {
+                let l = if l < width { l } else { 0 };
+                let q = q.wrapping_add(l);
+                let q = match wrap {
+                    Some((lw, off)) if l == lw => q.wrapping_offset(off),
+                    _ => q,
+                };
+                // SAFETY: as above, one lane at a time (wrapped at the row's ends).
+                T::load(unsafe { *q }, W[i])
+            })),
+        };
+        *fi = if WALL { v + V::splat(p.rs.corr[i]) } else { v };
     }
-    // SAFETY: force and viscosity fields have one value per cell and c + LANES <= cells.
-    let force = if FORCE {
-        unsafe {
-            [
-                V::load_ptr(fx.as_ptr().add(c)),
-                V::load_ptr(fy.as_ptr().add(c)),
-                V::load_ptr(fz.as_ptr().add(c)),
-            ]
+    // Force and viscosity at the chunk's cells (lanes past `width` repeat lane 0: a narrow
+    // chunk may end the lattice's last row).
+    let cells = |a: &[Real]| {
+        if width == LANES {
+            // SAFETY: the fields have one value per cell and c + LANES <= cells.
+            unsafe { V::load_ptr(a.as_ptr().add(c)) }
+        } else {
+            Lanes(std::array::from_fn(|l| {
+                a[c + if l < width { l } else { 0 }]
+            }))
         }
+    };
+    let force = if FORCE {
+        [cells(fx), cells(fy), cells(fz)]
     } else {
         [V::splat(0.0); 3]
     };
-    let s = if FIELD {
-        unsafe { V::load_ptr(field.as_ptr().add(c)) }
-    } else {
-        V::splat(s_nu)
-    };
+    let s = if FIELD { cells(field) } else { V::splat(s_nu) };
     collide::<V, GUO>(&mut f, force, s, rates);
     for (j, v) in f.iter().enumerate() {
-        // SAFETY: the LANES destination slots belong to cells c..c+LANES of this row only.
-        unsafe { T::store_lanes(*v, p.dst[j].wrapping_add(x), W[j]) };
+        let q = p.dst[j].wrapping_add(x);
+        let wrap = edge.wraps(p.dst_shift(j), nx, width);
+        if width == LANES && wrap.is_none() {
+            // SAFETY: the LANES destination slots belong to cells c..c+LANES of this row only.
+            unsafe { T::store_lanes(*v, q, W[j]) };
+        } else {
+            for l in 0..width {
+                let q = q.wrapping_add(l);
+                let q = match wrap {
+                    Some((lw, off)) if l == lw => q.wrapping_offset(off),
+                    _ => q,
+                };
+                // SAFETY: as above, for the lanes stored (wrapped as for the reads).
+                unsafe { *q = T::store(v.0[l], W[j]) };
+            }
+        }
     }
 }
