@@ -166,35 +166,32 @@ macro_rules! storage_passes {
                     // lanes repeat the first cell and are not stored). Each lane does the
                     // scalar kernel's arithmetic, so a cell's bits do not depend on the path.
                     let gather = |xs: &[usize]| {
-                        type V = Lanes<LANES>;
                         let lane_x: [usize; LANES] =
                             std::array::from_fn(|l| xs[if l < xs.len() { l } else { 0 }]);
-                        let mut f = [V::splat(0.0); Q];
-                        for (i, fi) in f.iter_mut().enumerate() {
-                            *fi = Lanes(std::array::from_fn(|l| {
-                                let k = read_at(i, lane_x[l]);
-                                debug_assert!(k < Q * n);
-                                // SAFETY: k < Q * stride (row_sources stays inside the
-                                // arrays) and the slot belongs to this cell only (module docs).
-                                T::load(unsafe { *src.0.add(k) }, W[i]) + rs.corr[i]
-                            }));
-                        }
-                        let at = |a: &[Real]| Lanes(std::array::from_fn(|l| a[row0 + lane_x[l]]));
+                        let read = std::array::from_fn(|i| lane_x.map(|x| read_at(i, x)));
+                        let write = std::array::from_fn(|j| lane_x.map(|x| write_at(j, x)));
+                        let at = |a: &[Real]| Lanes(lane_x.map(|x| a[row0 + x]));
                         let force = if force_on {
                             [at(fx), at(fy), at(fz)]
                         } else {
-                            [V::splat(0.0); 3]
+                            [Lanes::splat(0.0); 3]
                         };
-                        let s = if field_on { at(field) } else { V::splat(s_nu) };
-                        collide::<V, GUO>(&mut f, force, s, &rates);
-                        for (j, v) in f.iter().enumerate() {
-                            for (l, &x) in xs.iter().enumerate() {
-                                let k = write_at(j, x);
-                                debug_assert!(k < Q * n);
-                                // SAFETY: as for the reads: in bounds, and this cell's slot.
-                                unsafe { *dst.0.add(k) = T::store(v.0[l], W[j]) };
-                            }
-                        }
+                        let s = if field_on {
+                            at(field)
+                        } else {
+                            Lanes::splat(s_nu)
+                        };
+                        gather_cells::<T, GUO>(
+                            src,
+                            dst,
+                            &read,
+                            &write,
+                            xs.len(),
+                            &rs.corr,
+                            force,
+                            s,
+                            &rates,
+                        );
                     };
                     if nx < 2 * LANES {
                         let mut all = [0usize; 2 * LANES];
@@ -239,6 +236,38 @@ macro_rules! storage_passes {
 }
 storage_passes!(wide, f64);
 storage_passes!(narrow, f32);
+
+/// The vector kernel on up to LANES cells anywhere: lane l reads population i from slot
+/// `read[i][l]` and writes f*_j to `write[j][l]` (lanes from `width` on are computed, not
+/// stored). Not inlined and generic over the storage and the forcing only (the force and the
+/// rates come in as lanes), so it adds 4 copies of the kernel to the build, not one per
+/// sweep variant.
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn gather_cells<T: Stored, const GUO: bool>(
+    src: Ptr<T>,
+    dst: Ptr<T>,
+    read: &[[usize; LANES]; Q],
+    write: &[[usize; LANES]; Q],
+    width: usize,
+    corr: &[Real; Q],
+    force: [Lanes<LANES>; 3],
+    s: Lanes<LANES>,
+    rates: &Rates,
+) {
+    let mut f: [Lanes<LANES>; Q] = std::array::from_fn(|i| {
+        // SAFETY: the caller's slots are in bounds (row_sources stays inside the arrays) and
+        // belong to these cells only (module docs).
+        Lanes(read[i].map(|k| T::load(unsafe { *src.0.add(k) }, W[i]) + corr[i]))
+    });
+    collide::<Lanes<LANES>, GUO>(&mut f, force, s, rates);
+    for (j, v) in f.iter().enumerate() {
+        for l in 0..width {
+            // SAFETY: as for the reads: in bounds, and this cell's slot.
+            unsafe { *dst.0.add(write[j][l]) = T::store(v.0[l], W[j]) };
+        }
+    }
+}
 
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
 /// `src[i] + x`, the destination of f*_j is `dst[j] + x`, except where that runs off the
@@ -376,17 +405,59 @@ fn row_vector<
             rates,
         )
     };
-    run(0, LANES, Edge::First);
+    let end = |x: usize, width: usize, edge: Edge| {
+        edge_chunk::<T, FORCE, FIELD, GUO, WALL>(
+            p,
+            row0 + x,
+            x,
+            width,
+            edge,
+            fx,
+            fy,
+            fz,
+            field,
+            s_nu,
+            rates,
+        )
+    };
+    end(0, LANES, Edge::First);
     let mut x = LANES;
     while x + LANES < nx {
         run(x, LANES, Edge::Inner);
         x += LANES;
     }
     if flush {
-        run(nx - LANES, LANES, Edge::Last);
+        end(nx - LANES, LANES, Edge::Last);
     } else {
-        run(x, nx - x, Edge::Last);
+        end(x, nx - x, Edge::Last);
     }
+}
+
+/// [`chunk`] at a row's end, out of line: one more copy of the kernel per variant instead of
+/// one per call site (with the end chunks inlined the library's release build had used over
+/// 310 s of CPU, unfinished, against 156 s).
+#[inline(never)]
+#[allow(clippy::too_many_arguments)]
+fn edge_chunk<
+    T: Stored,
+    const FORCE: bool,
+    const FIELD: bool,
+    const GUO: bool,
+    const WALL: bool,
+>(
+    p: &RowPtrs<'_, T>,
+    c: usize,
+    x: usize,
+    width: usize,
+    edge: Edge,
+    fx: &[Real],
+    fy: &[Real],
+    fz: &[Real],
+    field: &[Real],
+    s_nu: Real,
+    rates: &Rates,
+) {
+    chunk::<T, FORCE, FIELD, GUO, WALL>(p, c, x, width, edge, fx, fy, fz, field, s_nu, rates)
 }
 
 #[inline(always)]
