@@ -41,7 +41,7 @@ fn sweep_matches_reference(make: impl Fn() -> Lattice) -> bool {
 #[test]
 fn fast_sweep_equals_reference_step_bitwise() {
     // Row lengths: the vector path's last chunk overlaps the one before by 1, 3, 2 and 0 lanes
-    // (nx = 23, 25, 10, 8); nx = 5 is shorter than two chunks and goes through the gather.
+    // (nx = 23, 25, 10, 8); nx = 5 is shorter than two chunks and goes through the scalar kernel.
     for dims in [23, 25, 10, 8, 5].map(|nx| Dims::new(nx, 9, 5)) {
         fast_sweep_equals_reference_step_at(dims);
     }
@@ -73,7 +73,7 @@ fn fast_sweep_equals_reference_step_at(dims: Dims) {
 
 #[test]
 fn in_place_and_two_array_streaming_give_the_same_bits() {
-    // Rows shorter than two vector chunks go through the gather only: cover both (nx = 5 and
+    // Rows shorter than two vector chunks take the scalar kernel only: cover both (nx = 5 and
     // 23) and an odd and even number of steps.
     for dims in [Dims::new(23, 9, 5), Dims::new(5, 6, 4)] {
         for precision in [Precision::F64, Precision::F32] {

@@ -23,7 +23,7 @@
 //! Inside a row the cells go `LANES` at a time through the lane-generic kernel (same
 //! arithmetic per lane as the scalar kernel), the first and last chunk loading and storing
 //! their wrapping slots (the periodic x faces) one lane at a time; rows shorter than two
-//! chunks go through the same kernel as a gather. The force field and viscosity field are
+//! chunks go one cell at a time through the scalar kernel. The force field and viscosity field are
 //! compile-time options, so a run without them does not pay for them; so is the storage type
 //! (`Stored`: f64, or f32 deviations loaded to f64 before the kernel).
 
@@ -161,44 +161,25 @@ macro_rules! storage_passes {
                         Pass::TwoArray | Pass::Local => j * n + row0 + x,
                         Pass::Neighbour => rs.at(OPP[j], x, nx),
                     };
-                    // Rows shorter than 2 LANES go through the vector kernel as a gather: lane
-                    // l loads and stores the slots of cell xs[l] (one to LANES cells; unused
-                    // lanes repeat the first cell and are not stored). Each lane does the
+                    // Rows shorter than 2 LANES go one cell at a time through the scalar
+                    // kernel (a 4-lane gather there made the 1-cell-wide rows of the layered
+                    // Couette case 3 times slower). Each lane of the vector kernel does the
                     // scalar kernel's arithmetic, so a cell's bits do not depend on the path.
-                    let gather = |xs: &[usize]| {
-                        let lane_x: [usize; LANES] =
-                            std::array::from_fn(|l| xs[if l < xs.len() { l } else { 0 }]);
-                        let read = std::array::from_fn(|i| lane_x.map(|x| read_at(i, x)));
-                        let write = std::array::from_fn(|j| lane_x.map(|x| write_at(j, x)));
-                        let at = |a: &[Real]| Lanes(lane_x.map(|x| a[row0 + x]));
-                        let force = if force_on {
-                            [at(fx), at(fy), at(fz)]
-                        } else {
-                            [Lanes::splat(0.0); 3]
-                        };
-                        let s = if field_on {
-                            at(field)
-                        } else {
-                            Lanes::splat(s_nu)
-                        };
-                        gather_cells::<T, GUO>(
-                            src,
-                            dst,
-                            &read,
-                            &write,
-                            xs.len(),
-                            &rs.corr,
-                            force,
-                            s,
-                            &rates,
-                        );
-                    };
                     if nx < 2 * LANES {
-                        let mut all = [0usize; 2 * LANES];
-                        for (l, x) in all.iter_mut().zip(0..nx) {
-                            *l = x;
+                        for x in 0..nx {
+                            let c = row0 + x;
+                            let read = std::array::from_fn(|i| read_at(i, x));
+                            let write = std::array::from_fn(|j| write_at(j, x));
+                            let force = if force_on {
+                                [fx[c], fy[c], fz[c]]
+                            } else {
+                                [0.0; 3]
+                            };
+                            let s = if field_on { field[c] } else { s_nu };
+                            scalar_cell::<T, GUO>(
+                                src, dst, &read, &write, &rs.corr, force, s, &rates,
+                            );
                         }
-                        all[..nx].chunks(LANES).for_each(gather);
                         return;
                     }
                     let ptrs = row_ptrs(pass, rs, src, dst, n, row0, nx);
@@ -237,35 +218,30 @@ macro_rules! storage_passes {
 storage_passes!(wide, f64);
 storage_passes!(narrow, f32);
 
-/// The vector kernel on up to LANES cells anywhere: lane l reads population i from slot
-/// `read[i][l]` and writes f*_j to `write[j][l]` (lanes from `width` on are computed, not
-/// stored). Not inlined and generic over the storage and the forcing only (the force and the
-/// rates come in as lanes), so it adds 4 copies of the kernel to the build, not one per
-/// sweep variant.
+/// The scalar kernel on one cell: population i from slot `read[i]`, f*_j to `write[j]`. Not
+/// inlined and generic over the storage and the forcing only (the force and the rate come in
+/// as values), so it adds 4 copies of the kernel to the build, not one per sweep variant.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn gather_cells<T: Stored, const GUO: bool>(
+fn scalar_cell<T: Stored, const GUO: bool>(
     src: Ptr<T>,
     dst: Ptr<T>,
-    read: &[[usize; LANES]; Q],
-    write: &[[usize; LANES]; Q],
-    width: usize,
+    read: &[usize; Q],
+    write: &[usize; Q],
     corr: &[Real; Q],
-    force: [Lanes<LANES>; 3],
-    s: Lanes<LANES>,
+    force: [Real; 3],
+    s: Real,
     rates: &Rates,
 ) {
-    let mut f: [Lanes<LANES>; Q] = std::array::from_fn(|i| {
+    let mut f: [Real; Q] = std::array::from_fn(|i| {
         // SAFETY: the caller's slots are in bounds (row_sources stays inside the arrays) and
-        // belong to these cells only (module docs).
-        Lanes(read[i].map(|k| T::load(unsafe { *src.0.add(k) }, W[i]) + corr[i]))
+        // belong to this cell only (module docs).
+        T::load(unsafe { *src.0.add(read[i]) }, W[i]) + corr[i]
     });
-    collide::<Lanes<LANES>, GUO>(&mut f, force, s, rates);
+    collide::<Real, GUO>(&mut f, force, s, rates);
     for (j, v) in f.iter().enumerate() {
-        for l in 0..width {
-            // SAFETY: as for the reads: in bounds, and this cell's slot.
-            unsafe { *dst.0.add(write[j][l]) = T::store(v.0[l], W[j]) };
-        }
+        // SAFETY: as for the reads: in bounds, and this cell's slot.
+        unsafe { *dst.0.add(write[j]) = T::store(*v, W[j]) };
     }
 }
 
