@@ -233,8 +233,8 @@ impl Lattice {
     }
 
     /// Where row (y, z) pulls each population from; see [`super::rows::row_sources`].
-    pub(crate) fn row_sources(&self, y: usize, z: usize) -> RowSources {
-        self.rows[y + self.params.dims.ny * z]
+    pub(crate) fn row_sources(&self, y: usize, z: usize) -> &RowSources {
+        &self.rows[y + self.params.dims.ny * z]
     }
 
     /// Pre-collision populations of cell `cell` (at x in the row of `rs`) from the array `a`

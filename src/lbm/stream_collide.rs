@@ -142,6 +142,14 @@ macro_rules! storage_passes {
                     None => (&zero, &zero, &zero),
                 };
                 let field: &[Real] = inp.field.unwrap_or(&zero);
+                let k = Fields {
+                    fx,
+                    fy,
+                    fz,
+                    field,
+                    s_nu,
+                    rates: &rates,
+                };
                 let nx = dims.nx;
                 let rows = dims.ny * dims.nz;
                 let body = |r: usize| {
@@ -187,9 +195,7 @@ macro_rules! storage_passes {
                     let flush = pass == Pass::TwoArray;
                     macro_rules! go {
                         ($force:expr, $field:expr, $wall:expr) => {
-                            row_vector::<T, $force, $field, GUO, $wall>(
-                                &ptrs, row0, flush, fx, fy, fz, field, s_nu, &rates,
-                            )
+                            row_vector::<T, $force, $field, GUO, $wall>(&ptrs, &k, row0, flush)
                         };
                     }
                     match (wall, force_on, field_on) {
@@ -245,10 +251,21 @@ fn scalar_cell<T: Stored, const GUO: bool>(
     }
 }
 
+/// What every chunk of a sweep reads besides the populations: the force and rate fields
+/// (empty when the variant does not read them), the uniform rate and the MRT rates.
+struct Fields<'a> {
+    fx: &'a [Real],
+    fy: &'a [Real],
+    fz: &'a [Real],
+    field: &'a [Real],
+    s_nu: Real,
+    rates: &'a Rates,
+}
+
 /// Per-row pointers of the vector path: the source of population i for cell x of the row is
 /// `src[i] + x`, the destination of f*_j is `dst[j] + x`, except where that runs off the
-/// row's ends: a population with `src_shift[i] = 1` reads cell x − 1, which for cell 0 is
-/// cell nx − 1 (`src[i] + nx`), one with `src_shift[i] = -1` reads cell x + 1, for cell nx − 1
+/// row's ends: a population with `src_shift(i) = 1` reads cell x − 1, which for cell 0 is
+/// cell nx − 1 (`src[i] + nx`), one with `src_shift(i) = -1` reads cell x + 1, for cell nx − 1
 /// cell 0 (`src[i] + x − nx`); likewise the writes with `dst_shift`.
 struct RowPtrs<'a, T> {
     src: [*const T; Q],
@@ -355,57 +372,27 @@ fn row_vector<
     const WALL: bool,
 >(
     p: &RowPtrs<'_, T>,
+    k: &Fields,
     row0: usize,
     flush: bool,
-    fx: &[Real],
-    fy: &[Real],
-    fz: &[Real],
-    field: &[Real],
-    s_nu: Real,
-    rates: &Rates,
 ) {
     let nx = p.nx;
     debug_assert!(nx >= 2 * LANES);
-    let run = |x: usize, width: usize, edge: Edge| {
-        chunk::<T, FORCE, FIELD, GUO, WALL>(
-            p,
-            row0 + x,
-            x,
-            width,
-            edge,
-            fx,
-            fy,
-            fz,
-            field,
-            s_nu,
-            rates,
-        )
+    // Inner chunks inline, the two at the ends out of line (`edge_chunk`).
+    let run = |x: usize, width: usize, edge: Edge| match edge {
+        Edge::Inner => chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
+        _ => edge_chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
     };
-    let end = |x: usize, width: usize, edge: Edge| {
-        edge_chunk::<T, FORCE, FIELD, GUO, WALL>(
-            p,
-            row0 + x,
-            x,
-            width,
-            edge,
-            fx,
-            fy,
-            fz,
-            field,
-            s_nu,
-            rates,
-        )
-    };
-    end(0, LANES, Edge::First);
+    run(0, LANES, Edge::First);
     let mut x = LANES;
     while x + LANES < nx {
         run(x, LANES, Edge::Inner);
         x += LANES;
     }
     if flush {
-        end(nx - LANES, LANES, Edge::Last);
+        run(nx - LANES, LANES, Edge::Last);
     } else {
-        end(x, nx - x, Edge::Last);
+        run(x, nx - x, Edge::Last);
     }
 }
 
@@ -422,34 +409,23 @@ fn edge_chunk<
     const WALL: bool,
 >(
     p: &RowPtrs<'_, T>,
+    k: &Fields,
     c: usize,
     x: usize,
     width: usize,
     edge: Edge,
-    fx: &[Real],
-    fy: &[Real],
-    fz: &[Real],
-    field: &[Real],
-    s_nu: Real,
-    rates: &Rates,
 ) {
-    chunk::<T, FORCE, FIELD, GUO, WALL>(p, c, x, width, edge, fx, fy, fz, field, s_nu, rates)
+    chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, c, x, width, edge)
 }
 
 #[inline(always)]
-#[allow(clippy::too_many_arguments)]
 fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const WALL: bool>(
     p: &RowPtrs<'_, T>,
+    k: &Fields,
     c: usize,
     x: usize,
     width: usize,
     edge: Edge,
-    fx: &[Real],
-    fy: &[Real],
-    fz: &[Real],
-    field: &[Real],
-    s_nu: Real,
-    rates: &Rates,
 ) {
     type V = Lanes<LANES>;
     // Bounds: the caller keeps x + LANES <= nx (x + width = nx for a narrower chunk); a slot
@@ -465,13 +441,8 @@ fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const
             None if width == LANES => unsafe { T::load_lanes(q, W[i]) },
             wrap => Lanes(std::array::from_fn(|l| {
                 let l = if l < width { l } else { 0 };
-                let q = q.wrapping_add(l);
-                let q = match wrap {
-                    Some((lw, off)) if l == lw => q.wrapping_offset(off),
-                    _ => q,
-                };
                 // SAFETY: as above, one lane at a time (wrapped at the row's ends).
-                T::load(unsafe { *q }, W[i])
+                T::load(unsafe { *lane_ptr(q, l, wrap) }, W[i])
             })),
         };
         *fi = if WALL { v + V::splat(p.rs.corr[i]) } else { v };
@@ -489,12 +460,16 @@ fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const
         }
     };
     let force = if FORCE {
-        [cells(fx), cells(fy), cells(fz)]
+        [cells(k.fx), cells(k.fy), cells(k.fz)]
     } else {
         [V::splat(0.0); 3]
     };
-    let s = if FIELD { cells(field) } else { V::splat(s_nu) };
-    collide::<V, GUO>(&mut f, force, s, rates);
+    let s = if FIELD {
+        cells(k.field)
+    } else {
+        V::splat(k.s_nu)
+    };
+    collide::<V, GUO>(&mut f, force, s, k.rates);
     for (j, v) in f.iter().enumerate() {
         let q = p.dst[j].wrapping_add(x);
         let wrap = edge.wraps(p.dst_shift(j), nx, width);
@@ -503,14 +478,21 @@ fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const
             unsafe { T::store_lanes(*v, q, W[j]) };
         } else {
             for l in 0..width {
-                let q = q.wrapping_add(l);
-                let q = match wrap {
-                    Some((lw, off)) if l == lw => q.wrapping_offset(off),
-                    _ => q,
-                };
                 // SAFETY: as above, for the lanes stored (wrapped as for the reads).
-                unsafe { *q = T::store(v.0[l], W[j]) };
+                unsafe { *lane_ptr(q, l, wrap) = T::store(v.0[l], W[j]) };
             }
         }
     }
+}
+
+/// The slot of lane `l` of a chunk whose lane 0 is at `q`, wrapped at the row's end when
+/// `wrap` ([`Edge::wraps`]) names this lane.
+#[inline(always)]
+fn lane_ptr<P: Copy>(q: *const P, l: usize, wrap: Option<(usize, isize)>) -> *mut P {
+    let q = q.wrapping_add(l);
+    match wrap {
+        Some((lw, off)) if l == lw => q.wrapping_offset(off),
+        _ => q,
+    }
+    .cast_mut()
 }
