@@ -22,7 +22,7 @@
 //! triangles).
 
 use crate::Real;
-use nalgebra::{SMatrix, SVector, Vector3};
+use nalgebra::{SVector, Vector3};
 
 use super::mesh::Mesh;
 use super::MembraneError;
@@ -313,18 +313,28 @@ fn fit_curvature<const N: usize>(
         };
         let t1 = n.cross(&helper).normalize();
         let t2 = n.cross(&t1);
-        let mut ata = SMatrix::<Real, N, N>::zeros();
-        let mut atb = SVector::<Real, N>::zeros();
+        // The normal equations' upper triangle, each entry summed over the neighbours in
+        // their order (the same sums, bit for bit, as adding full outer products, at a little
+        // over half the products: the fit was a quarter of a bending run at a = 6).
+        let mut upper = [[0.0; N]; N];
+        let mut atb = [0.0; N];
         for &q in nbrs {
             let d = (positions[q as usize] - p) / s;
             let row = basis::<N>(d.dot(&t1), d.dot(&t2));
-            ata += row * row.transpose();
-            atb += row * d.dot(&n);
+            for i in 0..N {
+                let ri = row[i];
+                for j in i..N {
+                    upper[i][j] += ri * row[j];
+                }
+            }
+            let w = d.dot(&n);
+            for i in 0..N {
+                atb[i] += row[i] * w;
+            }
         }
-        let Some(ch) = ata.cholesky() else {
+        let Some(c) = solve_spd(&upper, &atb) else {
             return result;
         };
-        let c = ch.solve(&atb);
         // N = 3 (valence 3 or 4) is the slope-free fit.
         let (d, e) = if N >= 5 { (c[3], c[4]) } else { (0.0, 0.0) };
         let (a, b, cc) = (c[0] / s, c[1] / s, c[2] / s);
@@ -338,6 +348,52 @@ fn fit_curvature<const N: usize>(
         n = n_fit;
     }
     result
+}
+
+/// Solves `A x = b` for a symmetric positive definite `A` given by its upper triangle
+/// (`upper[i][j]`, i ≤ j) by Cholesky, `A = L Lᵀ`; `None` when a pivot is not positive (or
+/// not a number). Fixed-size loops on arrays: nalgebra's `cholesky()` of the 14 × 14 normal
+/// equations goes through dynamically sized column views, and was about half of the quartic
+/// fit's time (criterion `membrane_level4/bending_quartic`, see the commit). Round-off
+/// differs from nalgebra's (its back substitution sums in eight partial sums).
+fn solve_spd<const N: usize>(upper: &[[Real; N]; N], b: &[Real; N]) -> Option<[Real; N]> {
+    // l[i][j] = L_ij for j ≤ i (row i of L contiguous).
+    let mut l = [[0.0; N]; N];
+    for j in 0..N {
+        let mut d = upper[j][j];
+        for k in 0..j {
+            d -= l[j][k] * l[j][k];
+        }
+        if !(d > 0.0) {
+            return None;
+        }
+        let d = d.sqrt();
+        l[j][j] = d;
+        for i in j + 1..N {
+            let mut s = upper[j][i];
+            for k in 0..j {
+                s -= l[i][k] * l[j][k];
+            }
+            l[i][j] = s / d;
+        }
+    }
+    // L y = b, then Lᵀ x = y.
+    let mut x = *b;
+    for i in 0..N {
+        let mut s = x[i];
+        for k in 0..i {
+            s -= l[i][k] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    for i in (0..N).rev() {
+        let mut s = x[i];
+        for k in i + 1..N {
+            s -= l[k][i] * x[k];
+        }
+        x[i] = s / l[i][i];
+    }
+    Some(x)
 }
 
 /// Monomials u², uv, v², u, v, then (N = 14) the cubic and quartic ones.
@@ -374,6 +430,52 @@ mod tests {
         let total: Real = a.iter().sum();
         let exact = crate::membrane::geometry::area(&m.vertices, &m.triangles);
         assert!((total - exact).abs() < 1e-12 * exact);
+    }
+
+    #[test]
+    fn solve_spd_agrees_with_nalgebra_cholesky() {
+        // The quartic fit's normal equations at a node of a deformed level-3 sphere.
+        let m = Mesh::icosphere(3, 2.0).unwrap();
+        let x: Vec<_> = m
+            .vertices
+            .iter()
+            .map(|v| Vector3::new(1.2 * v.x + 0.1 * v.y, 0.9 * v.y, v.z))
+            .collect();
+        let h = Helfrich::new(
+            &m,
+            Bending {
+                fit: CurvatureFit::TwoRingQuartic,
+                ..Bending::new(1.0, 0.0)
+            },
+        )
+        .unwrap();
+        let v = 7;
+        let nb = &h.two_ring[h.two_ring_offsets[v] as usize..h.two_ring_offsets[v + 1] as usize];
+        let (t1, t2) = (Vector3::x(), Vector3::y());
+        let mut ata = nalgebra::SMatrix::<Real, 14, 14>::zeros();
+        let mut atb = SVector::<Real, 14>::zeros();
+        for &q in nb {
+            let d = x[q as usize] - x[v];
+            let row = basis::<14>(d.dot(&t1), d.dot(&t2));
+            ata += row * row.transpose();
+            atb += row * d.z;
+        }
+        let reference = ata.cholesky().unwrap().solve(&atb);
+        let upper: [[Real; 14]; 14] = std::array::from_fn(|i| std::array::from_fn(|j| ata[(i, j)]));
+        let ours = solve_spd(&upper, &atb.into()).unwrap();
+        // Round-off only: measured 1.1e-16 against a largest coefficient of 0.69.
+        for i in 0..14 {
+            assert!(
+                (ours[i] - reference[i]).abs() <= 1e-14 * reference.amax(),
+                "{i}: {} vs {}",
+                ours[i],
+                reference[i]
+            );
+        }
+        // Not positive definite: refused.
+        let mut bad = upper;
+        bad[3][3] = -1.0;
+        assert!(solve_spd(&bad, &[1.0; 14]).is_none());
     }
 
     #[test]
