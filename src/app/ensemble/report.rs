@@ -353,6 +353,12 @@ pub fn twins(rows: &[Row], ens: &[Ensemble]) -> (Vec<Twin>, Vec<String>) {
                 let mut scene = r.scene.clone();
                 scene.physics.eta = 0.0;
                 scene.physics.v = vs;
+                // A twin of kτ_s is compared on its response only: the shear phase, which
+                // does not depend on what follows it (its kτ_s is the same bits with or
+                // without the recovery; 3/7 of a quick-tier twin's steps).
+                if which == Which::Response {
+                    scene.protocol.recovery_kt = 0.0;
+                }
                 if let Err(err) = scene.validate() {
                     notes.push(format!(
                         "no twin of {} for kτ_{} ({definition}): V* = {vs:.4} ({err})",
