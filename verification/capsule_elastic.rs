@@ -43,8 +43,8 @@ type Row = (f64, f64, f64, f64, Vec<(f64, f64)>);
 
 /// Runs the four capillary numbers; the curve difference is taken over the reference points
 /// up to `window`. Ca = 0.05 runs to `kt` (its D there is a point of the radius ladder), the
-/// other three only as far as they are compared, `window` (before 2026-12-22 the quick tier ran
-/// them to kt = 5 too: 9 % of the case's cell updates spent past the window).
+/// other three only as far as they are compared, `window` (until the evening of 2026-12-21
+/// the quick tier ran them to kt = 5 too: 9 % of the case's cell updates past the window).
 fn compare(radius: f64, level: u32, tau: f64, kt: f64, window: f64, tier: &str) -> Vec<Row> {
     let mut plot = Plot::new(
         format!("Elastic capsule vs Ramanujan & Pozrikidis 1998, radius correction on ({tier}: a = {radius}, level {level}, tau = {tau})"),
@@ -136,9 +136,9 @@ fn elastic_capsule_quick() {
 /// Measured largest |D − D_R&P| over the digitised points up to kt = 4 at a = 5 with the
 /// correction: 0.0084, 0.0087, 0.0113, 0.0161 for Ca = 0.025, 0.05, 0.1, 0.2 (the paper's method
 /// at a = 6 gave 0.019, 0.025, 0.015, 0.017 against a bound of 0.03); bound 0.02. Run to kt = 5
-/// (until 2026-12-22), the Ca = 0.2 difference grew to 0.0227 over kt ≤ 5 (D fell to 0.4802
-/// while R&P stays at 0.503), so the window is the measured kt ≤ 4, and only Ca = 0.05 (the
-/// ladder's a = 5) goes on to kt = 5. D at the end, kt = 4 (Ca = 0.05: kt = 5): 0.1600,
+/// (until the evening of 2026-12-21), the Ca = 0.2 difference grew to 0.0227 over kt ≤ 5 (D
+/// fell to 0.4802 while R&P stays at 0.503), so the window is the measured kt ≤ 4, and only
+/// Ca = 0.05 (the ladder's a = 5) goes on to kt = 5. D at the end, kt = 4 (Ca = 0.05: kt = 5): 0.1600,
 /// 0.2672, 0.3742, 0.4899 against 0.1499, 0.2612, 0.3857, 0.5063.
 const MAX_CURVE_DIFF: f64 = 0.02;
 

@@ -9,9 +9,9 @@
 //! thread count for every scene kind), and the report takes its rows in member order, whatever order
 //! the runs finish in (given another order, the fits move by round-off only: checked). Until
 //! 2026-12-18 the whole ensemble was run a second time serially, 9 more runs for the same two
-//! facts (a third of the case's time). Since 2026-12-22 the four twins of kτ_s run the shear
-//! phase only (`app::ensemble::report::twins`): the twin table came out the same to its four
-//! decimals, at 2560 steps instead of 4480 for each of those four runs.
+//! facts (a third of the case's time). Since the evening of 2026-12-21 the four twins of kτ_s
+//! run the shear phase only (`app::ensemble::report::twins`): the twin table came out the same
+//! to its four decimals, at 2560 steps instead of 4480 for each of those four runs.
 //!
 //! Full tier: the paper's three ensembles, `capsule sweep scenes/sweeps/table1_*.toml`, with its
 //! report under `reports/` (see `reports/README.md`).
