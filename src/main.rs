@@ -52,7 +52,7 @@ enum Cmd {
         #[arg(long)]
         quiet: bool,
         /// Redraw the figures from the report's saved data without running anything
-        /// (`tradeoff`: from `OUT/tradeoff.json`).
+        /// (`tradeoff`: from `OUT/tradeoff.json`; `convergence`: from `OUT/convergence.json`).
         #[arg(long)]
         replot: bool,
         /// `ladders` only: leave out the radii above this one (a first pass of a long study;
@@ -380,6 +380,12 @@ fn replot(what: Report, out: Option<PathBuf>) -> Result<(), String> {
         return Err("--replot needs --out DIR, the folder of the report to redraw".into());
     };
     match what {
+        Report::Convergence => {
+            for f in capsule_lbm::app::convergence::replot(&out)? {
+                println!("figure: {}", out.join(f).display());
+            }
+            Ok(())
+        }
         Report::Tradeoff => {
             let p = out.join("tradeoff.json");
             let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
@@ -391,7 +397,7 @@ fn replot(what: Report, out: Option<PathBuf>) -> Result<(), String> {
             Ok(())
         }
         _ => Err(format!(
-            "--replot: only `tradeoff` keeps the data of its figures in its report folder; run `capsule report {}` again",
+            "--replot: only `tradeoff` and `convergence` keep the data of their figures in their report folder; run `capsule report {}` again",
             what.name()
         )),
     }

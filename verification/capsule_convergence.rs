@@ -7,7 +7,7 @@
 //! a = 12.5 and a = 7.5–15 at level 4, kt = 5 — many hours here.
 
 use crate::common::sig;
-use capsule_lbm::app::convergence::{report, Tier};
+use capsule_lbm::app::convergence::{replot, report, Tier};
 use std::path::PathBuf;
 
 fn out(tier: &str) -> PathBuf {
@@ -32,6 +32,30 @@ fn convergence_report_quick() {
     let d: Vec<f64> = mesh.points.iter().map(|p| p.d_stop).collect();
     assert!((d[2] - d[1]).abs() < (d[1] - d[0]).abs());
     assert!(dir.join("convergence.md").exists() && dir.join("error_vs_cost.svg").exists());
+    // `capsule report convergence --replot`: the figures again from `convergence.json` alone
+    // are the report's own, byte for byte (the runs are here, so the D(kt) figures too).
+    let figures = [
+        "convergence_mesh.svg",
+        "convergence_lattice.svg",
+        "d_xy_mesh.svg",
+        "d_xy_lattice.svg",
+        "error_vs_cost.svg",
+    ];
+    let before: Vec<Vec<u8>> = figures
+        .iter()
+        .map(|f| std::fs::read(dir.join(f)).unwrap())
+        .collect();
+    let mut redrawn = replot(&dir).unwrap();
+    redrawn.sort();
+    let mut expected: Vec<String> = figures.iter().map(|f| f.to_string()).collect();
+    expected.sort();
+    assert_eq!(redrawn, expected);
+    for (f, b) in figures.iter().zip(&before) {
+        assert!(
+            &std::fs::read(dir.join(f)).unwrap() == b,
+            "{f} redrawn differently"
+        );
+    }
     insta::assert_json_snapshot!(
         "convergence_quick",
         studies

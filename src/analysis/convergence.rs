@@ -8,7 +8,7 @@ use crate::Real;
 use serde::Serialize;
 
 /// The Richardson fit D(h) = D∞ + C h^p through three points.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, serde::Deserialize)]
 pub struct Richardson {
     /// The order p.
     pub order: Real,

@@ -16,7 +16,7 @@ use crate::report::plot::{Plot, Series};
 use crate::scene::Scene;
 use crate::sim::Simulation;
 use crate::Real;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
 use std::path::Path;
 
 /// Which study.
@@ -29,7 +29,7 @@ pub enum Tier {
 }
 
 /// One run of a study.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct StudyPoint {
     pub(crate) radius: Real,
     pub(crate) mesh_level: u32,
@@ -52,7 +52,7 @@ pub struct StudyPoint {
 }
 
 /// One refinement study, mesh or lattice, with its observed order where the runs allow one.
-#[derive(Clone, Debug, Serialize)]
+#[derive(Clone, Debug, Serialize, Deserialize)]
 pub struct Study {
     /// `mesh (fixed lattice)` or `lattice (fixed mesh)`.
     pub name: String,
@@ -170,11 +170,11 @@ fn study(name: &str, points: Vec<StudyPoint>) -> Study {
     }
 }
 
-/// Runs (or reads) both studies and writes `convergence.json`, `convergence.md` and the plots
-/// into `out`.
-pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String> {
-    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
-    let (levels, fixed_a, radii, fixed_level, tau, kt) = match tier {
+/// The runs of a tier: (mesh levels at the fixed radius, that radius, radii at the fixed
+/// level, that level, τ, kt).
+#[allow(clippy::type_complexity)]
+fn plan(tier: Tier) -> (Vec<u32>, Real, Vec<Real>, u32, Real, Real) {
+    match tier {
         Tier::Full => (
             vec![3u32, 4, 5],
             12.5,
@@ -187,7 +187,14 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
             5.0,
         ),
         Tier::Quick => (vec![1u32, 2, 3], 4.0, vec![4.0, 5.0, 6.0], 2u32, 1.5, 1.0),
-    };
+    }
+}
+
+/// Runs (or reads) both studies and writes `convergence.json`, `convergence.md` and the plots
+/// into `out`.
+pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let (levels, fixed_a, radii, fixed_level, tau, kt) = plan(tier);
     let mut mesh = Vec::new();
     for &l in &levels {
         mesh.push(point(
@@ -232,15 +239,6 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
          wall s' is what the run took, shared with whatever else the machine ran.\n\n",
         rayon::current_num_threads()
     ));
-    let mut cost_plot = Plot::new(
-        format!("Error against cost: |D − D_Richardson| at kt = {kt} against idle wall time"),
-        "idle wall seconds (steps x timed ms/step)",
-        "|D - D_Richardson|",
-    )
-    .caption(format!(
-        "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; a and N of each run beside its point"
-    ))
-    .log_log();
     for s in &studies {
         md.push_str(&format!("## {}\n\n| radius | level | D_xy | theta | steps | cell updates | ms/step (timed) | idle s | recorded wall s |\n|---|---|---|---|---|---|---|---|---|\n", s.name));
         for p in &s.points {
@@ -264,6 +262,33 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
             )),
             None => md.push_str(&format!("\n{}\n\n", s.note)),
         }
+    }
+    figures(out, &studies, tau, kt)?;
+    std::fs::write(out.join("convergence.md"), md).map_err(|e| e.to_string())?;
+    std::fs::write(
+        out.join("convergence.json"),
+        serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?,
+    )
+    .map_err(|e| e.to_string())?;
+    Ok(studies)
+}
+
+/// The figures of a report from its studies: D at the stop against h and the error against
+/// the cost for both studies, and (paper Fig. 3) D_xy(kt) of each run where its folder is
+/// under `out` (a committed report keeps `convergence.json`, not the runs' time series).
+/// Returns the files written.
+pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec<String>, String> {
+    let mut written = Vec::new();
+    let mut cost_plot = Plot::new(
+        format!("Error against cost: |D − D_Richardson| at kt = {kt} against idle wall time"),
+        "idle wall seconds (steps x timed ms/step)",
+        "|D - D_Richardson|",
+    )
+    .caption(format!(
+        "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; a and N of each run beside its point"
+    ))
+    .log_log();
+    for s in studies {
         let slug = if s.name.starts_with("mesh") {
             "mesh"
         } else {
@@ -296,7 +321,17 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
             );
         }
         conv.write_svg(&out.join(format!("convergence_{slug}.svg")))?;
-        // Paper Fig. 3: D_xy(kt) of every run of the study.
+        written.push(format!("convergence_{slug}.svg"));
+        // Paper Fig. 3: D_xy(kt) of every run of the study, where the runs' time series are
+        // here.
+        let runs: Vec<RunFolder> = s
+            .points
+            .iter()
+            .map(|p| RunFolder::new(point_dir(out, p.radius, p.mesh_level)))
+            .collect();
+        if !runs.iter().all(|r| r.timeseries().is_file()) {
+            continue;
+        }
         let mut curves = Plot::new(
             format!("Paper Fig. 3: D_xy(kt), {}", s.name),
             "strain kt",
@@ -305,14 +340,19 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         .caption(format!(
             "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; shear from rest"
         ));
-        for p in &s.points {
-            let h = RunFolder::new(point_dir(out, p.radius, p.mesh_level)).read_history();
+        for (p, run) in s.points.iter().zip(&runs) {
+            let h = run.read_history();
             curves = curves.with(Series::line(
                 label(p),
                 h.iter().map(|r| (r.kt, r.d_xy)).collect(),
             ));
         }
         curves.write_svg(&out.join(format!("d_xy_{slug}.svg")))?;
+        written.push(format!("d_xy_{slug}.svg"));
+    }
+    for s in studies {
+        let label =
+            |p: &StudyPoint| format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level));
         if let Some(r) = &s.richardson {
             cost_plot = cost_plot.with(
                 Series::line_points(
@@ -327,11 +367,34 @@ pub fn report(tier: Tier, out: &Path, quiet: bool) -> Result<Vec<Study>, String>
         }
     }
     cost_plot.write_svg(&out.join("error_vs_cost.svg"))?;
-    std::fs::write(out.join("convergence.md"), md).map_err(|e| e.to_string())?;
-    std::fs::write(
-        out.join("convergence.json"),
-        serde_json::to_string_pretty(&studies).map_err(|e| e.to_string())?,
-    )
-    .map_err(|e| e.to_string())?;
-    Ok(studies)
+    written.push("error_vs_cost.svg".to_string());
+    Ok(written)
+}
+
+/// `capsule report convergence --replot --out DIR`: the figures again from `convergence.json`
+/// in `DIR`, without running anything. The tier (hence τ and kt of the captions) is the one
+/// whose plan the mesh study's runs are.
+pub fn replot(out: &Path) -> Result<Vec<String>, String> {
+    let p = out.join("convergence.json");
+    let text = std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?;
+    let studies: Vec<Study> =
+        serde_json::from_str(&text).map_err(|e| format!("{}: {e}", p.display()))?;
+    let mesh: Vec<(Real, u32)> = studies
+        .first()
+        .map(|s| s.points.iter().map(|p| (p.radius, p.mesh_level)).collect())
+        .unwrap_or_default();
+    let tier = [Tier::Quick, Tier::Full]
+        .into_iter()
+        .find(|&t| {
+            let (levels, a, ..) = plan(t);
+            mesh == levels.iter().map(|&l| (a, l)).collect::<Vec<_>>()
+        })
+        .ok_or_else(|| {
+            format!(
+                "{}: its mesh study {mesh:?} is not the plan of either tier",
+                p.display()
+            )
+        })?;
+    let (.., tau, kt) = plan(tier);
+    figures(out, &studies, tau, kt)
 }
