@@ -361,18 +361,18 @@ fn solve_spd<const N: usize>(upper: &[[Real; N]; N], b: &[Real; N]) -> Option<[R
     let mut l = [[0.0; N]; N];
     for j in 0..N {
         let mut d = upper[j][j];
-        for k in 0..j {
-            d -= l[j][k] * l[j][k];
+        for &x in &l[j][..j] {
+            d -= x * x;
         }
-        if !(d > 0.0) {
+        if d.is_nan() || d <= 0.0 {
             return None;
         }
         let d = d.sqrt();
         l[j][j] = d;
         for i in j + 1..N {
             let mut s = upper[j][i];
-            for k in 0..j {
-                s -= l[i][k] * l[j][k];
+            for (a, b) in l[i][..j].iter().zip(&l[j][..j]) {
+                s -= a * b;
             }
             l[i][j] = s / d;
         }
