@@ -294,8 +294,6 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
         } else {
             "lattice"
         };
-        let label =
-            |p: &StudyPoint| format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level));
         let mut conv = Plot::new(format!("Convergence, {}: D_xy at the stop against h", s.name), "h", "D_xy at the stop")
             .caption(format!("Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}, D at kt = {kt}; a and N of each run beside its point"))
             .with(
@@ -351,8 +349,6 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
         written.push(format!("d_xy_{slug}.svg"));
     }
     for s in studies {
-        let label =
-            |p: &StudyPoint| format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level));
         if let Some(r) = &s.richardson {
             cost_plot = cost_plot.with(
                 Series::line_points(
@@ -369,6 +365,11 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
     cost_plot.write_svg(&out.join("error_vs_cost.svg"))?;
     written.push("error_vs_cost.svg".to_string());
     Ok(written)
+}
+
+/// A run's radius and triangle count, beside its point in the figures.
+fn label(p: &StudyPoint) -> String {
+    format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level))
 }
 
 /// `capsule report convergence --replot --out DIR`: the figures again from `convergence.json`
