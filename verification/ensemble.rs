@@ -164,6 +164,39 @@ fn ensemble_chain_quick() {
     let ra = fp.fit_r_mu_a.as_ref().unwrap();
     assert!(ra.r2 > 0.99 && ra.r2 > r.r2, "{ra:?}");
 
+    // The paper's sampling design (Figs. 6–7: V varied at η = 0, η varied at one V), taken
+    // from the 3 × 3 grid at each of its V (`report::OneV`): the recovery times are bilinear
+    // to the paper's R² > 0.99 (measured at a = 4: 0.9984, 0.9994, 0.9998 at V = 0.5, 1, 2,
+    // against 0.906 for the whole grid in η), and the slope in η grows as V itself: the
+    // slopes a/V in η_a = Vη agree between the three V within the sum of their 95 %
+    // half-widths (measured 0.0663 ± 0.0106, 0.0674 ± 0.0053, 0.0625 ± 0.0041) while the
+    // slopes a in η at V = 0.5 and 2 are disjoint (0.033 ± 0.005 against 0.125 ± 0.008): the
+    // membrane viscosity acts on the recovery through μ_s/(a μ_a), the outer fluid's scale.
+    let one_v: Vec<(f64, &Bilinear, &Bilinear)> = fp
+        .one_v
+        .iter()
+        .map(|o| {
+            (
+                o.v,
+                o.fit_r.as_ref().unwrap(),
+                o.fit_r_mu_a.as_ref().unwrap(),
+            )
+        })
+        .collect();
+    assert_eq!(one_v.len(), 3, "{:?}", fp.one_v);
+    for &(v, f, fa) in &one_v {
+        assert!(f.r2 > 0.99 && f.n == 5, "V = {v}: {f:?}");
+        assert!((fa.a - f.a / v).abs() <= 1e-12 * fa.a.abs(), "V = {v}");
+        for &(w, _, ga) in &one_v {
+            assert!(
+                (fa.a - ga.a).abs() <= fa.ci95[0] + ga.ci95[0],
+                "slopes in η_a at V = {v} and {w}: {fa:?} {ga:?}"
+            );
+        }
+    }
+    let (lo, hi) = (one_v[0].1, one_v[2].1);
+    assert!(lo.a + lo.ci95[0] < hi.a - hi.ci95[0], "{lo:?} {hi:?}");
+
     // The artificial-viscosity twins (eq. 4.7): an elastic capsule at V* has nearly the
     // viscoelastic capsule's kτ. Measured at a = 4 (see TWIN_BOUND).
     let md = std::fs::read_to_string(root.join("parallel").join("ensemble.md")).unwrap();

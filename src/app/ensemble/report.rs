@@ -159,6 +159,8 @@ pub struct Ensemble {
     pub fit_s_mu_a: Result<Bilinear, String>,
     /// The recovery's fit with η_a in place of η.
     pub fit_r_mu_a: Result<Bilinear, String>,
+    /// The same fits (in η) from the paper's one-V designs inside this ensemble.
+    pub one_v: Vec<OneV>,
     /// Runs left out of a fit, and why.
     pub left_out: Vec<String>,
 }
@@ -228,6 +230,131 @@ fn ensemble_name(s: &Scene) -> String {
     )
 }
 
+/// The bilinear fit (eqs. 4.5–4.6) of `which` over the rows `idx`, in the paper's η or, when
+/// `outer`, in η_a = Vη. Runs whose time has no fit are left out and, given `left_out`, named
+/// there.
+fn fit_rows(
+    rows: &[Row],
+    idx: &[usize],
+    which: Which,
+    outer: bool,
+    mut left_out: Option<&mut Vec<String>>,
+) -> Result<Bilinear, String> {
+    let mut x = (Vec::new(), Vec::new(), Vec::new());
+    for &i in idx {
+        match rows[i].time(which) {
+            Ok(t) => {
+                x.0.push(if outer {
+                    rows[i].eta() * rows[i].v()
+                } else {
+                    rows[i].eta()
+                });
+                x.1.push(rows[i].v());
+                x.2.push(t.k_tau);
+            }
+            Err(e) => {
+                if let Some(l) = left_out.as_deref_mut() {
+                    l.push(format!("{} (kτ_{}): {e}", rows[i].label, which.sub()));
+                }
+            }
+        }
+    }
+    let distinct = |v: &[Real]| {
+        let mut v = v.to_vec();
+        v.sort_by(Real::total_cmp);
+        v.dedup();
+        v.len()
+    };
+    if distinct(&x.0) < 2 || distinct(&x.1) < 2 {
+        return Err(format!(
+            "{} fitted runs with {} values of η and {} of V: a bilinear fit needs both to vary",
+            x.2.len(),
+            distinct(&x.0),
+            distinct(&x.1)
+        ));
+    }
+    fits::bilinear(&x.0, &x.1, &x.2).map_err(|e| e.to_string())
+}
+
+/// The fits from the paper's sampling design for Figs. 6–7 (§4.2): V varied at η = 0 and η
+/// varied at one V (V = 0.2 for Ca = 0.05, Eb = 0, Fig. 6a/7a; V = 1 for Eb = 0.025, Fig.
+/// 6b/7b), an L-shaped subset of a grid in V and η. At one V the columns η and η_a = Vη differ
+/// by the factor V only, so the fit in η_a has the same b, c and R² and a_ηa = a/V: both are
+/// kept, since at V = 0.2 the paper's slope a reads five times larger in η_a than in η.
+#[derive(Clone, Debug, Serialize)]
+pub struct OneV {
+    /// The V at which η is varied.
+    pub v: Real,
+    /// Indices into the rows: those with η = 0 and those with V = `v`.
+    pub rows: Vec<usize>,
+    /// Eq. 4.5 from those rows, in the paper's η.
+    pub fit_s: Result<Bilinear, String>,
+    /// Eq. 4.6 from those rows, in the paper's η.
+    pub fit_r: Result<Bilinear, String>,
+    /// Eq. 4.5 from those rows in η_a = Vη.
+    pub fit_s_mu_a: Result<Bilinear, String>,
+    /// Eq. 4.6 from those rows in η_a = Vη.
+    pub fit_r_mu_a: Result<Bilinear, String>,
+}
+
+impl OneV {
+    fn fit_in(&self, which: Which, outer: bool) -> &Result<Bilinear, String> {
+        match (which, outer) {
+            (Which::Response, false) => &self.fit_s,
+            (Which::Recovery, false) => &self.fit_r,
+            (Which::Response, true) => &self.fit_s_mu_a,
+            (Which::Recovery, true) => &self.fit_r_mu_a,
+        }
+    }
+}
+
+/// The V at which the paper varies η for the ensemble (Ca, Eb) (§4.2, Figs. 6–7), where it
+/// says: V = 0.2 for Ca = 0.05, Eb = 0 and V = 1 for Ca = 0.05, Eb = 0.025; not stated for
+/// Ca = 0.2.
+fn paper_one_v(ca: Real, eb: Real) -> Option<Real> {
+    match ((ca - 0.05).abs() < 1e-12, eb) {
+        (true, 0.0) => Some(0.2),
+        (true, eb) if (eb - 0.025).abs() < 1e-12 => Some(1.0),
+        _ => None,
+    }
+}
+
+/// The one-V designs inside the ensemble `idx`: for each V at which at least two η > 0 were
+/// run, the rows at η = 0 (at least two values of V) and those at that V. None when the
+/// ensemble has no such subset smaller than itself.
+fn one_v_designs(rows: &[Row], idx: &[usize]) -> Vec<OneV> {
+    let mut vs: Vec<Real> = idx.iter().map(|&i| rows[i].v()).collect();
+    vs.sort_by(Real::total_cmp);
+    vs.dedup();
+    let at_zero = idx.iter().filter(|&&i| rows[i].eta() == 0.0).count();
+    if at_zero < 2 {
+        return Vec::new();
+    }
+    vs.into_iter()
+        .filter(|&v| {
+            idx.iter()
+                .filter(|&&i| rows[i].v() == v && rows[i].eta() > 0.0)
+                .count()
+                >= 2
+        })
+        .filter_map(|v| {
+            let sub: Vec<usize> = idx
+                .iter()
+                .copied()
+                .filter(|&i| rows[i].eta() == 0.0 || rows[i].v() == v)
+                .collect();
+            (sub.len() < idx.len()).then(|| OneV {
+                v,
+                fit_s: fit_rows(rows, &sub, Which::Response, false, None),
+                fit_r: fit_rows(rows, &sub, Which::Recovery, false, None),
+                fit_s_mu_a: fit_rows(rows, &sub, Which::Response, true, None),
+                fit_r_mu_a: fit_rows(rows, &sub, Which::Recovery, true, None),
+                rows: sub,
+            })
+        })
+        .collect()
+}
+
 /// Groups the rows into ensembles and fits eqs. 4.5–4.6 in each.
 pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
     let mut groups: BTreeMap<String, Vec<usize>> = BTreeMap::new();
@@ -239,52 +366,16 @@ pub fn ensembles(rows: &[Row]) -> Vec<Ensemble> {
         .map(|idx| {
             let sc = &rows[idx[0]].scene;
             let mut left_out = Vec::new();
-            let mut fit = |which: Which, outer: bool| -> Result<Bilinear, String> {
-                let mut x = (Vec::new(), Vec::new(), Vec::new());
-                for &i in &idx {
-                    match rows[i].time(which) {
-                        Ok(t) => {
-                            x.0.push(if outer {
-                                rows[i].eta() * rows[i].v()
-                            } else {
-                                rows[i].eta()
-                            });
-                            x.1.push(rows[i].v());
-                            x.2.push(t.k_tau);
-                        }
-                        Err(e) if !outer => left_out.push(format!(
-                            "{} (kτ_{}): {e}",
-                            rows[i].label,
-                            which.sub()
-                        )),
-                        Err(_) => {}
-                    }
-                }
-                let distinct = |v: &[Real]| {
-                    let mut v = v.to_vec();
-                    v.sort_by(Real::total_cmp);
-                    v.dedup();
-                    v.len()
-                };
-                if distinct(&x.0) < 2 || distinct(&x.1) < 2 {
-                    return Err(format!(
-                        "{} fitted runs with {} values of η and {} of V: a bilinear fit needs both to vary",
-                        x.2.len(),
-                        distinct(&x.0),
-                        distinct(&x.1)
-                    ));
-                }
-                fits::bilinear(&x.0, &x.1, &x.2).map_err(|e| e.to_string())
-            };
-            let fit_s = fit(Which::Response, false);
-            let fit_r = fit(Which::Recovery, false);
-            let fit_s_mu_a = fit(Which::Response, true);
-            let fit_r_mu_a = fit(Which::Recovery, true);
+            let fit_s = fit_rows(rows, &idx, Which::Response, false, Some(&mut left_out));
+            let fit_r = fit_rows(rows, &idx, Which::Recovery, false, Some(&mut left_out));
+            let fit_s_mu_a = fit_rows(rows, &idx, Which::Response, true, None);
+            let fit_r_mu_a = fit_rows(rows, &idx, Which::Recovery, true, None);
             Ensemble {
                 name: ensemble_name(sc),
                 short: format!("Ca = {}, Eb = {}", sc.physics.ca, sc.physics.eb),
                 ca: sc.physics.ca,
                 eb: sc.physics.eb,
+                one_v: one_v_designs(rows, &idx),
                 rows: idx,
                 fit_s,
                 fit_r,
@@ -427,56 +518,112 @@ fn closest_pair(rows: &[Row], which: Which) -> Option<(usize, usize, Real)> {
     best
 }
 
+/// One Table 1 row (`head`: which time of which fit), followed by the paper's row for
+/// (`which`, Ca, Eb) where one exists and whether the 95 % intervals overlap. A missing fit
+/// gets dashes and its reason in `msgs`.
+fn fit_row(
+    md: &mut String,
+    head: &str,
+    fit: &Result<Bilinear, String>,
+    paper: Option<Published>,
+    runs: usize,
+    msgs: &mut Vec<String>,
+) {
+    let f = match fit {
+        Ok(f) => f,
+        Err(m) => {
+            let _ = writeln!(md, "| {head} | — | — | — | — | — | {runs} |");
+            msgs.push(format!("{head}: no fit: {m}"));
+            return;
+        }
+    };
+    let _ = writeln!(
+        md,
+        "| {head} | {} | {} | {} | {:.4} | {:.2} | {} |",
+        pm(f.a, f.ci95[0]),
+        pm(f.b, f.ci95[1]),
+        pm(f.c, f.ci95[2]),
+        f.r2,
+        f.b / f.a,
+        f.n
+    );
+    if let Some(p) = paper {
+        let agree: Vec<&str> = (0..3)
+            .map(|k| {
+                let ours = [f.a, f.b, f.c][k];
+                if (ours - p.coef[k]).abs() <= f.ci95[k] + p.ci95[k] {
+                    "overlap"
+                } else {
+                    "DISJOINT"
+                }
+            })
+            .collect();
+        let _ = writeln!(
+            md,
+            "| paper, Table 1 | {} ({}) | {} ({}) | {} ({}) | | {:.2} | |",
+            pm(p.coef[0], p.ci95[0]),
+            agree[0],
+            pm(p.coef[1], p.ci95[1]),
+            agree[1],
+            pm(p.coef[2], p.ci95[2]),
+            agree[2],
+            p.coef[1] / p.coef[0]
+        );
+    }
+}
+
+const FIT_HEAD: &str = "| kτ | a | b | c | R² | b/a | runs |\n|---|---|---|---|---|---|---|\n";
+
 /// The Table 1 rows of every ensemble (with the paper's η, or with η_a = Vη when `outer`),
 /// each followed by the paper's row where one exists and whether the 95 % intervals overlap.
 fn table1_rows(md: &mut String, ens: &[Ensemble], outer: bool, msgs: &mut Vec<String>) {
-    md.push_str("| kτ | a | b | c | R² | b/a | runs |\n|---|---|---|---|---|---|---|\n");
+    md.push_str(FIT_HEAD);
     for (gi, e) in ens.iter().enumerate() {
         for which in Which::BOTH {
             let head = format!("kτ_{}({}) [ensemble {gi}]", which.sub(), e.short);
-            let fit = e.fit_in(which, outer);
-            match fit {
-                Ok(f) => {
-                    let _ = writeln!(
-                        md,
-                        "| {head} | {} | {} | {} | {:.4} | {:.2} | {} |",
-                        pm(f.a, f.ci95[0]),
-                        pm(f.b, f.ci95[1]),
-                        pm(f.c, f.ci95[2]),
-                        f.r2,
-                        f.b / f.a,
-                        f.n
-                    );
-                    if let Some(p) = table1(which, e.ca, e.eb) {
-                        let agree: Vec<&str> = (0..3)
-                            .map(|k| {
-                                let ours = [f.a, f.b, f.c][k];
-                                if (ours - p.coef[k]).abs() <= f.ci95[k] + p.ci95[k] {
-                                    "overlap"
-                                } else {
-                                    "DISJOINT"
-                                }
-                            })
-                            .collect();
-                        let _ = writeln!(
-                            md,
-                            "| paper, Table 1 | {} ({}) | {} ({}) | {} ({}) | | {:.2} | |",
-                            pm(p.coef[0], p.ci95[0]),
-                            agree[0],
-                            pm(p.coef[1], p.ci95[1]),
-                            agree[1],
-                            pm(p.coef[2], p.ci95[2]),
-                            agree[2],
-                            p.coef[1] / p.coef[0]
-                        );
-                    }
+            let paper = table1(which, e.ca, e.eb);
+            fit_row(md, &head, e.fit_in(which, outer), paper, e.rows.len(), msgs);
+        }
+    }
+}
+
+/// The fits from the one-V designs (`OneV`) of every ensemble that has them.
+fn one_v_section(md: &mut String, ens: &[Ensemble]) {
+    if ens.iter().all(|e| e.one_v.is_empty()) {
+        return;
+    }
+    md.push_str("\nThe same fits (in η) from the paper's sampling design of Figs. 6–7 (§4.2): the runs at η = 0 (V varied) and those at one V (η varied), an L-shaped subset of the grid; the paper varies η at V = 0.2 for Ca = 0.05, Eb = 0 and at V = 1 for Eb = 0.025. At one V the fit in η_a = Vη has the same b, c and R² and a_ηa = a/V (rows \"in η_a\", where V ≠ 1).\n\n");
+    md.push_str(FIT_HEAD);
+    let mut msgs = Vec::new();
+    for (gi, e) in ens.iter().enumerate() {
+        for o in &e.one_v {
+            for outer in [false, true] {
+                if outer && o.v == 1.0 {
+                    continue;
                 }
-                Err(m) => {
-                    let _ = writeln!(md, "| {head} | — | — | — | — | — | {} |", e.rows.len());
-                    msgs.push(format!("{head}: no fit: {m}"));
+                for which in Which::BOTH {
+                    let head = format!(
+                        "kτ_{}({}) [ensemble {gi}, η at V = {}{}{}]",
+                        which.sub(),
+                        e.short,
+                        o.v,
+                        if outer { ", in η_a" } else { "" },
+                        if paper_one_v(e.ca, e.eb) == Some(o.v) {
+                            ", the paper's design"
+                        } else {
+                            ""
+                        }
+                    );
+                    let paper = table1(which, e.ca, e.eb);
+                    let fit = o.fit_in(which, outer);
+                    fit_row(md, &head, fit, paper, o.rows.len(), &mut msgs);
                 }
             }
         }
+    }
+    md.push('\n');
+    for m in &msgs {
+        let _ = writeln!(md, "- {m}");
     }
 }
 
@@ -617,7 +764,8 @@ pub(crate) const RADIUS_ORDER: Real = 2.0;
 pub struct RadiusExtrapolation {
     /// `kτ_s` or `kτ_r`, and the ensemble's Ca, Eb.
     pub time: String,
-    /// `eta` (the paper's η = μ_s/(a μ_c)) or `eta_a` (η_a = Vη).
+    /// `eta` (the paper's η = μ_s/(a μ_c)) or `eta_a` (η_a = Vη), over the whole grid; with
+    /// `, one V = v` appended, over the one-V design at v (`OneV`).
     pub eta: String,
     /// `a`, `b` or `c` of kτ = aη + bV + c.
     pub coef: String,
@@ -640,6 +788,19 @@ pub struct RadiusExtrapolation {
     pub paper: Option<(Real, Real)>,
 }
 
+/// The fit of `which` over the whole grid of `e` (`one_v` None) or over its one-V design at
+/// that V, in η_a when `outer`, if there is one.
+fn design_fit(e: &Ensemble, which: Which, outer: bool, one_v: Option<Real>) -> Option<&Bilinear> {
+    match one_v {
+        None => e.fit_in(which, outer).as_ref().ok(),
+        Some(v) => e
+            .one_v
+            .iter()
+            .find(|o| o.v == v)
+            .and_then(|o| o.fit_in(which, outer).as_ref().ok()),
+    }
+}
+
 /// Ensembles that differ only in the radius (two or more radii), each group in increasing a,
 /// and every coefficient extrapolated from its two largest radii.
 pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrapolation> {
@@ -655,12 +816,28 @@ pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrap
         g.sort_by(|&i, &j| radius(&ens[i]).total_cmp(&radius(&ens[j])));
         let e2 = &ens[g[g.len() - 1]];
         let (a1, a2) = (radius(&ens[g[g.len() - 2]]), radius(e2));
+        // The whole grid in η_a and η, then the one-V designs (`OneV`): the paper's where it
+        // states one, else every V of the largest radius's.
+        let mut designs: Vec<(String, bool, Option<Real>)> =
+            vec![("eta_a".into(), true, None), ("eta".into(), false, None)];
+        let one_vs: Vec<Real> = match paper_one_v(e2.ca, e2.eb) {
+            Some(v) => vec![v],
+            None => e2.one_v.iter().map(|o| o.v).collect(),
+        };
+        for v in one_vs {
+            for outer in [true, false] {
+                if !(outer && v == 1.0) {
+                    let eta = if outer { "eta_a" } else { "eta" };
+                    designs.push((format!("{eta}, one V = {v}"), outer, Some(v)));
+                }
+            }
+        }
         for which in Which::BOTH {
-            for (eta, outer) in [("eta_a", true), ("eta", false)] {
+            for (eta, outer, one_v) in &designs {
                 // Every radius fitted, or this coefficient is left out.
                 let Some(fits) = g
                     .iter()
-                    .map(|&i| ens[i].fit_in(which, outer).as_ref().ok())
+                    .map(|&i| design_fit(&ens[i], which, *outer, *one_v))
                     .collect::<Option<Vec<&Bilinear>>>()
                 else {
                     continue;
@@ -674,7 +851,7 @@ pub fn radius_extrapolations(rows: &[Row], ens: &[Ensemble]) -> Vec<RadiusExtrap
                         |p: Real| richardson_at_order([1.0 / a1, 1.0 / a2], [x(&f1), x(&f2)], p);
                     out.push(RadiusExtrapolation {
                         time: format!("kτ_{}({})", which.sub(), e2.short),
-                        eta: eta.into(),
+                        eta: eta.clone(),
                         coef: name.into(),
                         ensembles: g.clone(),
                         radii: g.iter().map(|&i| radius(&ens[i])).collect(),
@@ -779,6 +956,7 @@ fn table1_section(md: &mut String, ens: &[Ensemble], radius: &[RadiusExtrapolati
             let _ = writeln!(md, "- left out of the fit of {}: {l}", e.name);
         }
     }
+    one_v_section(md, ens);
     radius_section(md, radius);
 }
 
@@ -1289,14 +1467,17 @@ mod tests {
         let ens = ensembles(&rows);
         assert_eq!(ens.len(), 3);
         let xs = radius_extrapolations(&rows, &ens);
-        // Two times, two definitions of η, three coefficients; only the Ca = 0.05 pair.
-        assert_eq!(xs.len(), 12);
+        // Two times; η and η_a over the grid and over the paper's one-V design of this ensemble
+        // (η varied at V = 0.2); three coefficients; only the Ca = 0.05 pair.
+        assert_eq!(xs.len(), 24);
         for x in &xs {
             assert_eq!(x.radii, vec![5.0, 8.0]);
             let k = ["a", "b", "c"].iter().position(|c| *c == x.coef).unwrap();
             // kτ_s lies on the plane in η, kτ_r in η_a: there the fits are exact.
-            if (x.time.starts_with("kτ_s") && x.eta == "eta")
-                || (x.time.starts_with("kτ_r") && x.eta == "eta_a")
+            // So are the one-V fits of the same time in the same definition.
+            let eta = x.eta.trim_end_matches(", one V = 0.2");
+            if (x.time.starts_with("kτ_s") && eta == "eta")
+                || (x.time.starts_with("kτ_r") && eta == "eta_a")
             {
                 assert!((x.limit - lim[k]).abs() < 1e-12, "{x:?}");
                 assert!((x.values[1] - coef(8.0)[k]).abs() < 1e-12, "{x:?}");
