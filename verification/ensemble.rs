@@ -261,6 +261,28 @@ fn ensemble_bad_input_is_named() {
     .unwrap_err()
     .to_string();
     assert!(e.contains("eta=-1.0") && e.contains("eta"), "{e}");
+    // The paper's sampling design out of the grid (`one_v`): the runs at η = 0 and at that V,
+    // 5 of the 9; a V that the grid does not hold is refused naming the key.
+    let one_v = |v: &str| {
+        Sweep::parse(
+            &format!("base = \"base.toml\"\none_v = {v}\n[vary]\n{VARY}"),
+            &dir,
+        )
+    };
+    let ms = one_v("0.5").unwrap().members().unwrap();
+    let labels: Vec<&str> = ms.iter().map(|m| m.label.as_str()).collect();
+    assert_eq!(
+        labels,
+        [
+            "V=0.5 eta=0.0",
+            "V=0.5 eta=5.0",
+            "V=0.5 eta=10.0",
+            "V=1.0 eta=0.0",
+            "V=2.0 eta=0.0"
+        ]
+    );
+    let e = one_v("0.2").unwrap_err().to_string();
+    assert!(e.contains("one_v") && e.contains("physics.V"), "{e}");
     // Too few runs for a bilinear fit with intervals: a message, no NaN.
     let sc = capsule_lbm::scene::Scene::from_toml(BASE).unwrap();
     let fake = |v: f64, eta: f64, tau: f64| {

@@ -92,6 +92,9 @@ pub struct Sweep {
     pub(crate) jobs: Option<usize>,
     pub(crate) threads_per_run: Option<usize>,
     pub(crate) twins: bool,
+    /// `one_v = V`: only the paper's sampling design of Figs. 6–7 (§4.2) out of the grid,
+    /// the runs at η = 0 and those at this V (5 of a 3 × 3 grid's 9).
+    pub(crate) one_v: Option<f64>,
 }
 
 /// One run of a sweep.
@@ -211,10 +214,20 @@ impl Sweep {
         };
         let t: toml::Table = toml::from_str(text).map_err(|e| file(e.to_string()))?;
         for k in t.keys() {
-            if !["base", "jobs", "threads_per_run", "twins", "set", "vary"].contains(&k.as_str()) {
+            if ![
+                "base",
+                "jobs",
+                "threads_per_run",
+                "twins",
+                "one_v",
+                "set",
+                "vary",
+            ]
+            .contains(&k.as_str())
+            {
                 return Err(key_err(
                     k,
-                    "unknown sweep key (base, jobs, threads_per_run, twins, [set], [vary])",
+                    "unknown sweep key (base, jobs, threads_per_run, twins, one_v, [set], [vary])",
                 ));
             }
         }
@@ -267,12 +280,32 @@ impl Sweep {
         if vary.iter().all(|(_, v)| v.len() < 2) {
             return Err(SweepError::NothingVaries);
         }
+        let one_v = match t.get("one_v") {
+            None => None,
+            Some(v) => {
+                let need = "a value of V in [vary] \"physics.V\", with 0.0 among [vary] \"physics.eta\" (the runs at eta = 0 and at this V)";
+                let x = v.as_float().or(v.as_integer().map(|i| i as f64));
+                let has = |key: &str, x: f64| {
+                    vary.iter().any(|(k, vals)| {
+                        k == key
+                            && vals.iter().any(|v| {
+                                v.as_float().or(v.as_integer().map(|i| i as f64)) == Some(x)
+                            })
+                    })
+                };
+                match x {
+                    Some(x) if has("physics.V", x) && has("physics.eta", 0.0) => Some(x),
+                    _ => return Err(key_err("one_v", need)),
+                }
+            }
+        };
         Ok(Sweep {
             base,
             vary,
             jobs,
             threads_per_run,
             twins,
+            one_v,
         })
     }
 
@@ -305,6 +338,10 @@ impl Sweep {
                     .collect::<Vec<_>>()
                     .join(" ");
                 member(label, &t)
+            })
+            .filter(|m| match (m, self.one_v) {
+                (Ok(m), Some(v)) => m.scene.physics.eta == 0.0 || m.scene.physics.v == v,
+                _ => true,
             })
             .collect()
     }
