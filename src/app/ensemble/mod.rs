@@ -6,6 +6,8 @@
 //! jobs = 2                       # runs at once (default: the machine's cores)
 //! threads_per_run = 1            # lattice threads of each run (default: cores / jobs)
 //! twins = true                   # also run the artificial-viscosity twins (Figs. 6-7)
+//! one_v = 1.0                    # optional: only the runs at eta = 0 and at V = 1.0 (the
+//!                                # paper's design of Figs. 6-7; needs physics.V and eta varied)
 //! [set]                          # fixed overrides of the base scene, `section.key` paths
 //! "physics.Ca" = 0.05
 //! [vary]                         # lists, or ranges {from, to, num, spacing = "linear"|"log"}
