@@ -186,6 +186,8 @@ fn ensemble_chain_quick() {
     assert_eq!(one_v.len(), 3, "{:?}", fp.one_v);
     for &(v, f, fa) in &one_v {
         assert!(f.r2 > 0.99 && f.n == 5, "V = {v}: {f:?}");
+        // A column scaled by V: exact but for round-off (measured: 0 at V = 0.5, 1, 2,
+        // powers of two); bound 1e-12 relative.
         assert!((fa.a - f.a / v).abs() <= 1e-12 * fa.a.abs(), "V = {v}");
         for &(w, _, ga) in &one_v {
             assert!(

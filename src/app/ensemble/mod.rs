@@ -286,16 +286,12 @@ impl Sweep {
             None => None,
             Some(v) => {
                 let need = "a value of V in [vary] \"physics.V\", with 0.0 among [vary] \"physics.eta\" (the runs at eta = 0 and at this V)";
-                let x = v.as_float().or(v.as_integer().map(|i| i as f64));
+                let num = |v: &toml::Value| v.as_float().or(v.as_integer().map(|i| i as f64));
                 let has = |key: &str, x: f64| {
-                    vary.iter().any(|(k, vals)| {
-                        k == key
-                            && vals.iter().any(|v| {
-                                v.as_float().or(v.as_integer().map(|i| i as f64)) == Some(x)
-                            })
-                    })
+                    vary.iter()
+                        .any(|(k, vals)| k == key && vals.iter().any(|v| num(v) == Some(x)))
                 };
-                match x {
+                match num(v) {
                     Some(x) if has("physics.V", x) && has("physics.eta", 0.0) => Some(x),
                     _ => return Err(key_err("one_v", need)),
                 }

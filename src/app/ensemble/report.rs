@@ -312,9 +312,10 @@ impl OneV {
 /// says: V = 0.2 for Ca = 0.05, Eb = 0 and V = 1 for Ca = 0.05, Eb = 0.025; not stated for
 /// Ca = 0.2.
 fn paper_one_v(ca: Real, eb: Real) -> Option<Real> {
-    match ((ca - 0.05).abs() < 1e-12, eb) {
-        (true, 0.0) => Some(0.2),
-        (true, eb) if (eb - 0.025).abs() < 1e-12 => Some(1.0),
+    let is = |x: Real, y: Real| (x - y).abs() < 1e-12;
+    match (is(ca, 0.05), is(eb, 0.0), is(eb, 0.025)) {
+        (true, true, _) => Some(0.2),
+        (true, _, true) => Some(1.0),
         _ => None,
     }
 }
