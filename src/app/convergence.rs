@@ -330,18 +330,39 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
         if !runs.iter().all(|r| r.timeseries().is_file()) {
             continue;
         }
+        // Laid out as the paper's Fig. 3: (a) the mesh study labelled by N at a fixed
+        // lattice, (b) the lattice study labelled by dx = 1/a (in units of the radius) at a
+        // fixed mesh; the fixed resolution goes in the caption.
+        let (panel, fixed) = match slug {
+            "mesh" => (
+                "(a)",
+                format!(
+                    "a = {} (dx = {})",
+                    s.points[0].radius,
+                    dx(s.points[0].radius)
+                ),
+            ),
+            _ => (
+                "(b)",
+                format!("N = {}", 20 * 4u64.pow(s.points[0].mesh_level)),
+            ),
+        };
         let mut curves = Plot::new(
-            format!("Paper Fig. 3: D_xy(kt), {}", s.name),
+            format!("Paper Fig. 3{panel}: D_xy(kt), {}", s.name),
             "strain kt",
             "D_xy",
         )
         .caption(format!(
-            "Ca = 0.05, η = 10, G = 50, V = 1, τ = {tau}; shear from rest"
+            "Ca = 0.05, η = 10, G = 50, V = 1, {fixed}, τ = {tau}; shear from rest to kt = {kt}"
         ));
         for (p, run) in s.points.iter().zip(&runs) {
             let h = run.read_history();
+            let name = match slug {
+                "mesh" => format!("N = {}", 20 * 4u64.pow(p.mesh_level)),
+                _ => format!("dx = {} (a = {})", dx(p.radius), p.radius),
+            };
             curves = curves.with(Series::line(
-                label(p),
+                name,
                 h.iter().map(|r| (r.kt, r.d_xy)).collect(),
             ));
         }
@@ -365,6 +386,13 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
     cost_plot.write_svg(&out.join("error_vs_cost.svg"))?;
     written.push("error_vs_cost.svg".to_string());
     Ok(written)
+}
+
+/// The lattice spacing in units of the radius, 1/a, to three decimals as the paper's Fig. 3
+/// gives it (0.133, 0.1, 0.08, 0.067).
+fn dx(radius: Real) -> String {
+    let s = format!("{:.3}", 1.0 / radius);
+    s.trim_end_matches('0').trim_end_matches('.').to_string()
 }
 
 /// A run's radius and triangle count, beside its point in the figures.
