@@ -1,7 +1,9 @@
 //! Every committed figure renders: each SVG under `reports/` is parsed and rasterised with
 //! resvg (the renderer many viewers and converters use), and must draw something besides its
 //! white background. A figure that a viewer would show broken or empty fails the gate. The
-//! rasters go to `target/verification/figures/` (one PNG per SVG) for looking at.
+//! rasters go to `target/verification/figures/` (one PNG per SVG) for looking at. Each SVG must
+//! also be shown in `reports/README.md`, the figures' index (embedded as `![](path)`), so that
+//! no figure is committed without a sentence on what it shows and the command that made it.
 //!
 //! Text is drawn with the machine's system fonts (the plots ask for `sans-serif`, mapped to the
 //! first sans family found, DejaVu Sans on Debian); when the machine has a font, every `<text>`
@@ -58,9 +60,16 @@ fn every_committed_svg_renders() {
         opt.fontdb_mut().set_sans_serif_family(s.clone());
     }
     let out = crate::common::out_dir("figures");
+    let index = std::fs::read_to_string(root.join("reports/README.md")).unwrap();
     let mut bad = Vec::new();
     for f in &files {
         let rel = f.strip_prefix(&root).unwrap().display().to_string();
+        let in_reports = f.strip_prefix(root.join("reports")).unwrap().display();
+        if !index.contains(&format!("]({in_reports})")) {
+            bad.push(format!(
+                "{rel}: not shown in reports/README.md, the figures' index"
+            ));
+        }
         let data = std::fs::read(f).unwrap();
         let tree = match resvg::usvg::Tree::from_data(&data, &opt) {
             Ok(t) => t,
@@ -106,7 +115,7 @@ fn every_committed_svg_renders() {
     );
     assert!(
         bad.is_empty(),
-        "figures that do not render:\n{}",
+        "figures that do not render or are not in the index:\n{}",
         bad.join("\n")
     );
 }
