@@ -15,6 +15,8 @@ import math
 import pathlib
 import sys
 
+SUPPORT = {"cosine": 4, "peskin4": 4, "roma3": 3}  # kernel widths w in lattice spacings
+
 # Windows in kt after the stop. A window is used only where D stays above FLOOR in it: below
 # that the residual deformation (1e-4 to 2e-3 at the end of these runs) bends ln D.
 WINDOWS = [(0.0, 0.25), (0.25, 0.5), (0.5, 1.0), (1.0, 1.5), (1.5, 2.0)]
@@ -105,3 +107,28 @@ for key in sorted(groups):
         else:
             lim, p = r
             print(f"- {label}: {vals}: limit {lim:.4f}, order {p:.2f}, a = {top[-1][0]} {100 * (y[2] / lim - 1):+.1f} % from it")
+
+
+def line(x, y):
+    """Least-squares (intercept, slope)."""
+    n = len(x)
+    mx, my = sum(x) / n, sum(y) / n
+    c = sum((u - mx) * (v - my) for u, v in zip(x, y)) / sum((u - mx) ** 2 for u in x)
+    return my - c * mx, c
+
+
+# The same runs but for the kernel: k tau_r against the kernel's width over the radius, w/a.
+pairs = {}
+for (ca, kernel, corr, level, tau), runs in groups.items():
+    pairs.setdefault((ca, corr, level, tau), {})[kernel] = sorted(runs)
+for (ca, corr, level, tau), by_kernel in sorted(pairs.items()):
+    if len(by_kernel) < 2:
+        continue
+    print(f"\n### k tau_r = L + C (w/a)^p, one line per kernel: Ca = {ca}, correction {corr}, level {level}, τ = {tau}\n")
+    for p in (1.0, 1.5, 2.0):
+        fits = []
+        for kernel, runs in sorted(by_kernel.items()):
+            w = SUPPORT[kernel]
+            L, _ = line([(w / r[0]) ** p for r in runs], [r[3] for r in runs])
+            fits.append(f"{kernel} (w = {w}, a = {', '.join(str(r[0]) for r in runs)}) L = {L:.3f}")
+        print(f"- p = {p}: " + "; ".join(fits))
