@@ -7,7 +7,7 @@ recovery, from summary.json). Runs are grouped by (Ca, kernel, radius correction
 group with three or more radii, each column's Richardson extrapolation in 1/a through the
 three largest radii and its observed order. Usage (from the repository root):
 
-    python3 reports/recovery_stages/stages.py reports/recovery_stages/runs
+    python3 reports/recovery_stages/stages.py reports/recovery_stages
 """
 import csv
 import json
@@ -37,7 +37,9 @@ def local_tau(t, d, lo, hi, floor):
 
 
 def richardson(h, y):
-    """(limit, order) through three (h, y), h decreasing; None unless monotone and shrinking."""
+    """(limit, order) through three (h, y), h decreasing; None unless the differences keep one
+    sign and an order in [0.05, 8] fits them (a script-side copy of
+    `src/analysis/convergence.rs::richardson`, which Python cannot call)."""
     d1, d2 = y[1] - y[0], y[2] - y[1]
     if d1 == 0 or d2 == 0 or (d1 > 0) != (d2 > 0):
         return None

@@ -12,6 +12,7 @@
 use crate::analysis::convergence::{richardson, Richardson};
 use crate::app::run::{self, RunOptions};
 use crate::io::RunFolder;
+use crate::membrane::Mesh;
 use crate::report::plot::{Plot, Series};
 use crate::scene::Scene;
 use crate::sim::Simulation;
@@ -344,7 +345,7 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
             ),
             _ => (
                 "(b)",
-                format!("N = {}", 20 * 4u64.pow(s.points[0].mesh_level)),
+                format!("N = {}", Mesh::icosphere_triangles(s.points[0].mesh_level)),
             ),
         };
         let mut curves = Plot::new(
@@ -358,7 +359,7 @@ pub fn figures(out: &Path, studies: &[Study], tau: Real, kt: Real) -> Result<Vec
         for (p, run) in s.points.iter().zip(&runs) {
             let h = run.read_history();
             let name = match slug {
-                "mesh" => format!("N = {}", 20 * 4u64.pow(p.mesh_level)),
+                "mesh" => format!("N = {}", Mesh::icosphere_triangles(p.mesh_level)),
                 _ => format!("dx = {} (a = {})", dx(p.radius), p.radius),
             };
             curves = curves.with(Series::line(
@@ -397,7 +398,11 @@ fn dx(radius: Real) -> String {
 
 /// A run's radius and triangle count, beside its point in the figures.
 fn label(p: &StudyPoint) -> String {
-    format!("a = {}, N = {}", p.radius, 20 * 4u64.pow(p.mesh_level))
+    format!(
+        "a = {}, N = {}",
+        p.radius,
+        Mesh::icosphere_triangles(p.mesh_level)
+    )
 }
 
 /// `capsule report convergence --replot --out DIR`: the figures again from `convergence.json`

@@ -100,7 +100,7 @@ pub fn estimate(scene: &Scene, u: &LatticeUnits, storage: Storage) -> Estimate {
     let q = Q as u64;
     let stride = population_stride(dims) as u64;
     let level = scene.capsule.mesh_level;
-    let triangles = 20u64 * 4u64.pow(level);
+    let triangles = crate::membrane::Mesh::icosphere_triangles(level);
     let nodes = triangles / 2 + 2;
     let steps = u.steps_shear + u.steps_recovery;
     let every = |kt: Real| u.steps_every(kt);

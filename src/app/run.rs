@@ -608,7 +608,7 @@ fn d_xy_plot(
         "{}; shear to kt = {}{}; fits: eqs. 4.1-4.2 (dashed)",
         crate::report::plot::resolution(
             sc.capsule.radius,
-            20 * 4u64.pow(sc.capsule.mesh_level),
+            crate::membrane::Mesh::icosphere_triangles(sc.capsule.mesh_level),
             sc.numerics.tau
         ),
         crate::report::plot::tick(stop_kt),

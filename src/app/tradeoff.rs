@@ -416,7 +416,7 @@ pub fn plot_work_precision(out: &Path, map: &Map) -> Result<Vec<String>, String>
     let caption = match crate::scene::Scene::from_toml(&map.base) {
         Ok(b) => format!(
             "base: {}, Re = {}; each knob turned alone; error against the case's reference (not drawn)",
-            resolution(b.capsule.radius, 20 * 4u64.pow(b.capsule.mesh_level), b.numerics.tau),
+            resolution(b.capsule.radius, crate::membrane::Mesh::icosphere_triangles(b.capsule.mesh_level), b.numerics.tau),
             b.physics.re
         ),
         Err(_) => "each knob turned alone; error against the case's reference (not drawn)".into(),

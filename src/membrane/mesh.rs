@@ -179,6 +179,11 @@ impl Mesh {
         })
     }
 
+    /// The triangle count of [`Mesh::icosphere`] at `level`: 20·4^level.
+    pub fn icosphere_triangles(level: u32) -> u64 {
+        20 * 4u64.pow(level)
+    }
+
     /// The icosahedral sphere of radius `radius`: the icosahedron subdivided `level` times
     /// (each triangle into four), new vertices projected onto the sphere.
     /// 20·4^level triangles, 10·4^level + 2 vertices.

@@ -195,7 +195,7 @@ fn caption(rows: &[&Row]) -> String {
     let sc = &r.scene;
     let res = plot::resolution(
         sc.capsule.radius,
-        20 * 4u64.pow(sc.capsule.mesh_level),
+        crate::membrane::Mesh::icosphere_triangles(sc.capsule.mesh_level),
         sc.numerics.tau,
     );
     let same = rows.iter().all(|x| {
