@@ -35,7 +35,8 @@ enum Cmd {
     /// Reports: `convergence` (paper Fig. 3: mesh and lattice studies), `tradeoff` (the
     /// speed-accuracy map `check` reads), `extremes` (the corners of the parameter space:
     /// complete or refused by `check`), `hydrodynamic_radius` (the immersed boundary's
-    /// length scale), `moment_radii` (its stresslet and rotlet radii), `bias` (the error
+    /// length scale), `moment_radii` (its stresslet and rotlet radii), `normal_mobility` (the
+    /// shape velocity of a marker shell under a normal load), `bias` (the error
     /// budget of D against R&P 1998), `ladders` (resolution
     /// ladders with observed orders and GCIs); each at `--tier quick` or `full`.
     Report {
@@ -420,6 +421,10 @@ enum Report {
     /// rigid sphere's straining or rotating traction, per kernel.
     #[value(name = "moment_radii", alias = "moment-radii")]
     MomentRadii,
+    /// The normal mobility of a marker shell: the shape velocity a normal l = 2 traction
+    /// gives it, against the continuum's (4/35), and its order in a.
+    #[value(name = "normal_mobility", alias = "normal-mobility")]
+    NormalMobility,
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
     Bias,
@@ -436,6 +441,7 @@ impl Report {
             Report::Extremes => "extremes",
             Report::HydrodynamicRadius => "hydrodynamic_radius",
             Report::MomentRadii => "moment_radii",
+            Report::NormalMobility => "normal_mobility",
             Report::Bias => "bias",
             Report::Ladders => "ladders",
         }
@@ -519,6 +525,15 @@ fn report(
                 "{} runs; report: {}",
                 ms.len(),
                 out.join("moment_radii.md").display()
+            );
+            Ok(())
+        }
+        Report::NormalMobility => {
+            let r = capsule_lbm::app::normal_mobility::report(out, tier == Tier::Full, quiet)?;
+            println!(
+                "{} shells; report: {}",
+                r.convergence.len() + r.capsules.len(),
+                out.join("normal_mobility.md").display()
             );
             Ok(())
         }

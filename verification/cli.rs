@@ -137,7 +137,10 @@ fn help_lists_every_report() {
         "tradeoff",
         "extremes",
         "hydrodynamic_radius",
+        "moment_radii",
+        "normal_mobility",
         "bias",
+        "ladders",
     ] {
         assert!(out.contains(r), "`capsule report --help` lacks {r}: {out}");
     }

@@ -25,6 +25,7 @@ mod helfrich;
 mod ibm_hydrodynamic_radius;
 mod ibm_identities;
 mod ibm_moment_radii;
+mod ibm_normal_mobility;
 mod lbm_bad_input;
 mod lbm_conservation;
 mod lbm_couette;

@@ -4,7 +4,8 @@
 //! the studies built from runs: mesh and lattice convergence ([`convergence`], paper
 //! Fig. 3), the speed–accuracy map ([`tradeoff`]) and the corners of the parameter space
 //! ([`extremes`]), the error budget against the published answer ([`bias`]) and the
-//! resolution ladders ([`ladders`]).
+//! resolution ladders ([`ladders`]); the immersed boundary's own length scales and mobility
+//! ([`hydrodynamic_radius`], [`moment_radii`], [`normal_mobility`]).
 //!
 //! This layer sits on top: it calls the physics library (`lbm`, `ibm`, `membrane`,
 //! `viscosity`, `coupling`, `sim`, `analysis`) and the leaves (`io`, `report`); nothing below
@@ -18,6 +19,7 @@ pub mod extremes;
 pub mod hydrodynamic_radius;
 pub mod ladders;
 pub mod moment_radii;
+pub mod normal_mobility;
 pub mod poiseuille;
 pub mod resources;
 pub mod run;

@@ -54,6 +54,13 @@ pub enum Load {
     Strain,
     /// f = 3μ Ω₀ × n, Ω₀ along z: the rotlet radius.
     Rotation,
+    /// f = 5μ (n·E₀·n) n, the strain's normal part alone (a pure l = 2 normal load, as an
+    /// elastic membrane's restoring traction mostly is): the radius the shape mode's mobility
+    /// sees. Not in [`Load::ALL`]: [`super::normal_mobility`] measures it.
+    Normal,
+    /// f = 5μ (E₀·n − (n·E₀·n) n), the strain's tangential part alone. With [`Load::Normal`]
+    /// it adds up to [`Load::Strain`].
+    Tangential,
 }
 
 impl Load {
@@ -64,6 +71,8 @@ impl Load {
         match self {
             Load::Strain => "strain",
             Load::Rotation => "rotation",
+            Load::Normal => "normal",
+            Load::Tangential => "tangential",
         }
     }
 }
@@ -131,7 +140,51 @@ pub(crate) fn unit_traction(load: Load, n: &Vector3<Real>) -> Vector3<Real> {
     match load {
         Load::Strain => 5.0 * Vector3::new(n.y, n.x, 0.0),
         Load::Rotation => 3.0 * Vector3::new(-n.y, n.x, 0.0),
+        Load::Normal => 5.0 * (2.0 * n.x * n.y) * n,
+        Load::Tangential => 5.0 * (Vector3::new(n.y, n.x, 0.0) - (2.0 * n.x * n.y) * n),
     }
+}
+
+/// The normal mobility of a spherical shell of radius R with the same fluid inside and out
+/// under a normal traction σ Y_l n (Y_l a surface harmonic of degree l): u·n = m_l σ R/μ Y_l,
+/// m_l = 2l(l+1)/((2l−1)(2l+1)(2l+3)). Two checks of the formula: l = 1 is the
+/// Hadamard–Rybczynski drop of viscosity ratio 1 (U = F/(5πμR) with F = 4πR²σ/3), l = 2 the
+/// relaxation rate of a drop's shape mode at viscosity ratio 1, (l−1)(l+2) m_2 γ/(μR) =
+/// 16/35 γ/(μR) = 40(λ+1)/((2λ+3)(19λ+16)) at λ = 1 (Rallison 1980).
+pub(crate) fn normal_mobility(l: u32) -> Real {
+    let l = l as Real;
+    2.0 * l * (l + 1.0) / ((2.0 * l - 1.0) * (2.0 * l + 1.0) * (2.0 * l + 3.0))
+}
+
+/// The share of the strain load's normal velocity u·n = rate · a Y (Y = n·E₀·n = 2 n_x n_y)
+/// that a continuum shell gives to each of its parts: 5 m_2 = 4/7 to the normal traction,
+/// the rest, 3/7, to the tangential one.
+pub(crate) fn normal_share(load: Load) -> Real {
+    match load {
+        Load::Normal => 5.0 * normal_mobility(2),
+        Load::Tangential => 1.0 - 5.0 * normal_mobility(2),
+        _ => 1.0,
+    }
+}
+
+/// A split load's response: the weighted projection α of the markers' normal velocities on
+/// Y = 2 n_x n_y, as a rate α/(a · share) ([`normal_share`]), so that a continuum shell at
+/// the marker radius has response = rate.
+pub(crate) fn normal_response(
+    load: Load,
+    offsets: &[Vector3<Real>],
+    u: &[Vector3<Real>],
+    w: &[Real],
+    a: Real,
+) -> Real {
+    let (mut uy, mut yy) = (0.0, 0.0);
+    for ((r, u), w) in offsets.iter().zip(u).zip(w) {
+        let n = r / r.norm();
+        let y = 2.0 * n.x * n.y;
+        uy += w * u.dot(&n) * y;
+        yy += w * y * y;
+    }
+    uy / yy / (a * normal_share(load))
 }
 
 /// The weighted least-squares linear field u = u₀ + G r through velocities `u` at offsets `r`
@@ -156,11 +209,12 @@ pub(crate) fn fit_linear(
 }
 
 /// The response a linear field `g` gives to `load`: E′_xy = (G_xy + G_yx)/2 or
-/// Ω′_z = (G_yx − G_xy)/2.
+/// Ω′_z = (G_yx − G_xy)/2 (NaN for the split loads, whose response is [`normal_response`]).
 pub(crate) fn response_of(load: Load, g: &Matrix3<Real>) -> Real {
     match load {
         Load::Strain => 0.5 * (g[(0, 1)] + g[(1, 0)]),
         Load::Rotation => 0.5 * (g[(1, 0)] - g[(0, 1)]),
+        Load::Normal | Load::Tangential => Real::NAN,
     }
 }
 
@@ -192,7 +246,12 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let (steps, last_change) = run_until_steady(&mut lat, |lat, _| {
         shell.velocities::<K>(lat, &mut vel);
         (u0, g) = fit_linear(&offsets, &vel, &shell.areas).ok_or("singular marker moments")?;
-        response = response_of(case.load, &g);
+        response = match case.load {
+            Load::Normal | Load::Tangential => {
+                normal_response(case.load, &offsets, &vel, &shell.areas, case.a)
+            }
+            load => response_of(load, &g),
+        };
         Ok(response)
     })
     .map_err(|e| {

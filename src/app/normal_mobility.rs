@@ -1,0 +1,306 @@
+//! `capsule report normal_mobility`: how fast the immersed-boundary shell's shape moves under
+//! a membrane's restoring traction, against the continuum (issue 13: the cause of the time
+//! scales' resolution error).
+//!
+//! Why: `reports/recovery_stages/` found that kτ_s and kτ_r fall 14–22 % from a = 4 to 8 at
+//! Ca = 0.0125 while D/Ca stays within 2 %, with or without the radius correction: the
+//! capsule's linear dynamics is slow at coarse resolution. A shape mode relaxes at a rate set
+//! by the membrane's stiffness times the fluid's *mobility* for the mode: the normal velocity
+//! the shell gets from a normal traction of the mode's pattern. The drag, stresslet and
+//! rotlet radii ([`super::hydrodynamic_radius`], [`super::moment_radii`]) measure loads with a
+//! tangential part, whose velocity has a kink at the shell (its normal derivative jumps by
+//! the tangential traction over μ) that the kernel's smearing cuts at first order: an offset
+//! δ ≈ 0.5 h. A purely normal traction leaves the velocity's normal derivative continuous
+//! (only the pressure jumps), so its error is expected at second order — but of what size?
+//!
+//! Method ([`super::moment_radii`]'s marker shell, held, periodic box, τ = 1.5, Re = 1e-3):
+//! the strain load 5μE₀·n split into its normal part 5μ(n·E₀·n)n and its tangential rest; the
+//! response is the projection α of the markers' normal velocities on Y = n·E₀·n = 2n_x n_y.
+//! A continuum shell of radius a with the same fluid inside and out gives α = (4/7)·rate·a to
+//! the normal part (mobility m_2 = 4/35, [`super::moment_radii::normal_mobility`]) and
+//! (3/7)·rate·a to the tangential one, so the compliance r = α/(share·rate·a) is 1 for the
+//! continuum. The isolated shell's r∞ comes from the boxes 4a and 6a by r(L) = r∞ + c/L³.
+//!
+//! Two ladders: the convergence ladder (a = 4 … 12, the mesh refined with a so that the mean
+//! edge is ≤ 0.7 lattice units), and the shells of the capsule runs the time scales were
+//! measured on (1280 triangles at a = 4 … 8 and at a − δ, δ = 0.492 the cosine kernel's drag
+//! offset of the radius correction; 5120 at a = 8 and 12.5, `reports/paper_base/`), whose
+//! r∞ `reports/normal_mobility/scaling.py` sets beside the capsules' kτ.
+
+use super::hydrodynamic_radius::{level_for, KernelKind};
+use super::moment_radii::{extrapolate, measure, Case, Load, Measurement};
+use crate::Real;
+use serde::{Deserialize, Serialize};
+use std::fmt::Write as _;
+use std::path::Path;
+
+/// Box side for a shell of radius `a`: `ratio`·a, rounded for whole radii; for a radius
+/// between nodes rounded up with two nodes to spare (the kernel's reach).
+pub fn box_side(a: Real, ratio: Real) -> usize {
+    if a.fract() == 0.0 {
+        (ratio * a).round() as usize
+    } else {
+        (ratio * a).ceil() as usize + 2
+    }
+}
+
+/// One shell: marker radius, mesh level and kernel.
+#[derive(Clone, Copy, Debug, PartialEq, Serialize, Deserialize)]
+pub struct ShellSpec {
+    /// Marker radius (lattice units).
+    pub a: Real,
+    /// Icosphere level.
+    pub level: u32,
+    /// The delta kernel.
+    #[serde(default = "cosine")]
+    pub kernel: KernelKind,
+}
+
+fn cosine() -> KernelKind {
+    KernelKind::Cosine
+}
+
+/// The convergence ladder: a = 4, 5, 6, 8 and (full) 12, each with the mesh of mean edge
+/// ≤ 0.7.
+pub fn convergence_ladder(full: bool) -> Vec<ShellSpec> {
+    let radii: &[Real] = if full {
+        &[4.0, 5.0, 6.0, 8.0, 12.0]
+    } else {
+        &[4.0, 8.0]
+    };
+    radii
+        .iter()
+        .map(|&a| ShellSpec {
+            a,
+            level: level_for(a, 0.7),
+            kernel: KernelKind::Cosine,
+        })
+        .collect()
+}
+
+/// The shells of the capsule runs in `reports/recovery_stages/` (level 3 at a = 4, 5, 6, 8:
+/// the cosine kernel at the marker radius a and a − 0.492 of the radius correction, Roma's
+/// 3-point kernel at a) and `reports/paper_base/` (cosine, level 4 at a = 8 and 12.5, no
+/// correction).
+pub fn capsule_shells() -> Vec<ShellSpec> {
+    let offset = crate::ibm::hydrodynamic::radius_offset("cosine").unwrap_or(0.0);
+    let (cos, roma) = (KernelKind::Cosine, KernelKind::Roma3);
+    let shell = |a, level, kernel| ShellSpec { a, level, kernel };
+    let mut v = Vec::new();
+    for a in [4.0, 5.0, 6.0, 8.0] {
+        v.push(shell(a, 3, cos));
+        v.push(shell(a - offset, 3, cos));
+        v.push(shell(a, 3, roma));
+    }
+    v.push(shell(8.0, 4, cos));
+    v.push(shell(12.5, 4, cos));
+    v
+}
+
+/// The two-box cases of a shell under `load`.
+pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
+    [4.0, 6.0].map(|ratio| Case {
+        a: shell.a,
+        mesh_level: shell.level,
+        l: box_side(shell.a, ratio),
+        tau: 1.5,
+        kernel: shell.kernel,
+        load,
+        re: 1e-3,
+    })
+}
+
+/// The isolated shell's compliance under one load.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct Isolated {
+    /// The shell.
+    pub shell: ShellSpec,
+    /// The load ([`Load::Normal`] or [`Load::Tangential`]).
+    pub load: Load,
+    /// Mean edge of the mesh (lattice units).
+    pub mean_edge: Real,
+    /// The two boxes' measurements.
+    pub boxes: [Measurement; 2],
+    /// r∞ of r(L) = r∞ + c/L³ (1 for the continuum).
+    pub compliance: Real,
+    /// c/a³.
+    pub image: Real,
+}
+
+/// Measures `shell` under `load` in its two boxes and extrapolates.
+pub fn isolated(shell: ShellSpec, load: Load) -> Result<Isolated, String> {
+    let [c1, c2] = cases(shell, load);
+    let (m1, m2) = (measure(&c1)?, measure(&c2)?);
+    let (radius, c) = extrapolate(
+        shell.a,
+        m1.case.l as Real,
+        m1.compliance,
+        m2.case.l as Real,
+        m2.compliance,
+    )
+    .ok_or_else(|| format!("a = {}: boxes give no isolated compliance", shell.a))?;
+    Ok(Isolated {
+        shell,
+        load,
+        mean_edge: m1.mean_edge,
+        compliance: (shell.a / radius).powi(3),
+        image: c / shell.a.powi(3),
+        boxes: [m1, m2],
+    })
+}
+
+/// Observed order p of e = 1 − r∞ between two shells, taking the continuum's r = 1 as the
+/// limit: e ∝ a^{−p}.
+pub fn order(a1: Real, e1: Real, a2: Real, e2: Real) -> Option<Real> {
+    (e1 > 0.0 && e2 > 0.0 && a1 != a2).then(|| (e1 / e2).ln() / (a2 / a1).ln())
+}
+
+/// Both ladders' results.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct NormalMobility {
+    /// The convergence ladder, normal and (full tier) tangential.
+    pub convergence: Vec<Isolated>,
+    /// The capsule runs' shells, normal load (full tier).
+    pub capsules: Vec<Isolated>,
+}
+
+/// Runs the ladders and writes `normal_mobility.json` and `.md` to `out`; results already in
+/// `out/normal_mobility.json` for the same cases are reused.
+pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, String> {
+    std::fs::create_dir_all(out).map_err(|e| format!("{}: {e}", out.display()))?;
+    let json = out.join("normal_mobility.json");
+    let old: Option<NormalMobility> = std::fs::read_to_string(&json)
+        .ok()
+        .and_then(|t| serde_json::from_str(&t).ok());
+    let mut known: Vec<Isolated> = old
+        .map(|o| o.convergence.into_iter().chain(o.capsules).collect())
+        .unwrap_or_default();
+    let mut result = NormalMobility {
+        convergence: Vec::new(),
+        capsules: Vec::new(),
+    };
+    // Each shell once: the capsule shells repeat a = 4 of the convergence ladder.
+    let mut get = |shell: ShellSpec, load: Load| -> Result<Isolated, String> {
+        let key = serde_json::to_string(&cases(shell, load)).unwrap_or_default();
+        if let Some(i) = known.iter().find(|i| {
+            serde_json::to_string(&[&i.boxes[0].case, &i.boxes[1].case]).unwrap_or_default() == key
+        }) {
+            return Ok(i.clone());
+        }
+        let i = isolated(shell, load)?;
+        if !quiet {
+            eprintln!(
+                "{:10} a = {:6.3} level {}: r = {:.5} (boxes {} {}: {:.5} {:.5}), {:.1} s",
+                load.name(),
+                shell.a,
+                shell.level,
+                i.compliance,
+                i.boxes[0].case.l,
+                i.boxes[1].case.l,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.boxes[0].wall_seconds + i.boxes[1].wall_seconds
+            );
+        }
+        known.push(i.clone());
+        Ok(i)
+    };
+    let loads: &[Load] = if full {
+        &[Load::Normal, Load::Tangential]
+    } else {
+        &[Load::Normal]
+    };
+    for shell in convergence_ladder(full) {
+        for &load in loads {
+            result.convergence.push(get(shell, load)?);
+        }
+    }
+    if full {
+        for shell in capsule_shells() {
+            result.capsules.push(get(shell, Load::Normal)?);
+        }
+    }
+    std::fs::write(&json, serde_json::to_string_pretty(&result).unwrap())
+        .map_err(|e| format!("{}: {e}", json.display()))?;
+    std::fs::write(out.join("normal_mobility.md"), markdown(&result, full))
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(result)
+}
+
+fn markdown(r: &NormalMobility, full: bool) -> String {
+    let mut s = String::new();
+    let tier = if full { "full" } else { "quick" };
+    let _ = writeln!(
+        s,
+        "# Normal mobility of the IBM shell (`capsule report normal_mobility --tier {tier}`)\n"
+    );
+    let _ = writeln!(
+        s,
+        "Marker shell (markers held; cosine kernel unless named, periodic boxes 4a and 6a, tau = 1.5, Re = 1e-3) loaded with \
+         the normal part 5 mu (n.E.n) n or the tangential part of the strain traction 5 mu E.n; compliance r = \
+         the markers' normal velocity projected on n.E.n over the continuum shell's (4/7 and 3/7 of rate a). \
+         r = 1 for the continuum; r_inf from r(L) = r_inf + c/L^3.\n"
+    );
+    let _ = writeln!(s, "## Convergence ladder (mean edge <= 0.7)\n");
+    let _ = writeln!(
+        s,
+        "| load | a | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
+    );
+    for load in [Load::Normal, Load::Tangential] {
+        let mut prev: Option<&Isolated> = None;
+        for i in r.convergence.iter().filter(|i| i.load == load) {
+            let p = prev
+                .and_then(|p| order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance))
+                .map_or("–".to_string(), |p| format!("{p:.2}"));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
+                load.name(),
+                i.shell.a,
+                i.shell.level,
+                i.mean_edge,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.compliance,
+                1.0 - i.compliance,
+                p,
+                i.image
+            );
+            prev = Some(i);
+        }
+    }
+    if !r.capsules.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## The capsule runs' shells (normal load)\n\n| kernel | a (markers) | level | mean edge | r_inf | 1 - r_inf | c/a^3 |\n|---|---|---|---|---|---|---|"
+        );
+        for i in &r.capsules {
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.3} | {:.5} | {:.4} | {:.3} |",
+                i.shell.kernel.name(),
+                i.shell.a,
+                i.shell.level,
+                i.mean_edge,
+                i.compliance,
+                1.0 - i.compliance,
+                i.image
+            );
+        }
+    }
+    s
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn boxes_hold_the_shell_and_orders_invert_a_power_law() {
+        assert_eq!(box_side(4.0, 4.0), 16);
+        assert_eq!(box_side(3.508, 4.0), 17);
+        let e = |a: Real| 5.0 * a.powf(-2.0);
+        assert!((order(4.0, e(4.0), 8.0, e(8.0)).unwrap() - 2.0).abs() < 1e-12);
+        assert!(order(4.0, -0.1, 8.0, 0.01).is_none());
+    }
+}
