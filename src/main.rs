@@ -152,6 +152,15 @@ enum Cmd {
         /// The run's output folder.
         dir: PathBuf,
     },
+    /// Scales a finished run's kτ_s and kτ_r by its own marker shell's normal mobility
+    /// (measured now in two periodic boxes: seconds at a ≤ 8, about 1.5 min of one core at
+    /// a = 12.5; `reports/normal_mobility/`): kτ · r∞ · a/a_m, tested at V = 1, η = 0, where it
+    /// removes kτ_r's resolution error. Writes `mobility.json` into each run folder.
+    Mobility {
+        /// Finished run folders.
+        #[arg(required = true)]
+        dirs: Vec<PathBuf>,
+    },
     /// Validates a scene and prints the derived lattice parameters and the cost of the run.
     Check {
         /// Scene file (TOML; see `capsule_lbm::scene` for every key).
@@ -257,6 +266,30 @@ fn main() {
             replot: true,
             ..
         } => replot(what, out),
+        Cmd::Mobility { dirs } => {
+            println!(
+                "| run | a | a_m | r_inf | factor | k tau_s | scaled | k tau_r | scaled | tested |"
+            );
+            println!("|---|---|---|---|---|---|---|---|---|---|");
+            let pair = |v: Option<[f64; 2]>| {
+                v.map_or("– | –".to_string(), |[r, s]| format!("{r:.4} | {s:.4}"))
+            };
+            for dir in &dirs {
+                let m = capsule_lbm::app::normal_mobility::scale_run(dir)?;
+                println!(
+                    "| {} | {} | {:.3} | {:.5} | {:.5} | {} | {} | {} |",
+                    dir.display(),
+                    m.radius,
+                    m.marker_radius,
+                    m.r_inf,
+                    m.factor,
+                    pair(m.k_tau_s),
+                    pair(m.k_tau_r),
+                    if m.tested { "yes" } else { "no" }
+                );
+            }
+            Ok(())
+        }
         Cmd::Replot { dir } => run::replot(&dir)
             .map(|plot| println!("plot: {}", plot.display()))
             .map_err(|e| e.to_string()),

@@ -231,4 +231,16 @@ fn replot_draws_the_runs_figure_again_from_its_folder() {
         err.contains("scene.toml") && err.contains("not a run folder"),
         "{err}"
     );
+    // `mobility` measures the finished run's shell (a = 4, level 2: a second) and writes its
+    // file; on a folder with no run it says so.
+    let (code, out, err) = capsule(&d, &["mobility", "r"]);
+    assert_eq!(code, Some(0), "{err}");
+    assert!(out.contains("| r | 4 |"), "{out}");
+    let m: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(d.join("r/mobility.json")).unwrap()).unwrap();
+    let r = m["r_inf"].as_f64().unwrap();
+    assert!(r > 0.5 && r < 1.0, "r_inf {r}");
+    let (code, _, err) = capsule(&d, &["mobility", "empty"]);
+    assert_eq!(code, Some(1), "{err}");
+    assert!(err.contains("not a run folder"), "{err}");
 }

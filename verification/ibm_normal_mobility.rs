@@ -14,6 +14,13 @@
 //!    taking the continuum's r = 1 as the limit, is measured 1.70; asserted in 1.4–2.4 (the
 //!    full tier's next step, 8 → 12, measures 1.94).
 //!
+//! 3. The model: scaled by its own shell's r∞ · a/a_m (`capsule mobility`), the recovery time of
+//!    the committed runs `reports/recovery_stages/a{5,8}_ca0.05_cosine_none` (elastic,
+//!    Ca = 0.05, V = 1, 1280 triangles) no longer depends on a: raw 0.8614 and 0.7669 (11.6 %
+//!    apart), scaled 0.6962 and 0.7001 (0.56 %); asserted within 1.5 %. Roma's 3-point kernel
+//!    at a = 5 (raw 0.8089) scales to 0.7011, within 1.5 % of the cosine's a = 8 (0.14 %).
+//!    Both bounds are about 3× the measured, and a tenth of the raw spread. About 15 s more.
+//!
 //! Full tier (`#[ignore]`, about 10 minutes of one core): `capsule report normal_mobility
 //! --tier full` (normal and tangential parts at a = 4, 5, 6, 8, 12; the capsule runs' shells).
 //! The continuum limit is the analytic m_2 = 4/35: r∞ extrapolated at second order through
@@ -23,6 +30,7 @@
 use crate::common::out_dir;
 use capsule_lbm::app::moment_radii::Load;
 use capsule_lbm::app::normal_mobility::{self, isolated, order, ShellSpec};
+use std::path::Path;
 
 #[test]
 fn normal_mobility_quick() {
@@ -78,5 +86,44 @@ fn normal_mobility_full() {
     assert!(
         (r_inf - 1.0).abs() < 0.01,
         "the normal mobility's limit {r_inf:.4} is not the continuum's 4/35 within 1 %"
+    );
+}
+
+/// Copies a committed run's scene and summary into the case's folder (so that
+/// `mobility.json` is written there, not into `reports/`).
+fn committed_run(name: &str) -> std::path::PathBuf {
+    let src = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("reports/recovery_stages")
+        .join(name);
+    let dst = out_dir("normal_mobility_scaling").join(name);
+    std::fs::create_dir_all(&dst).unwrap();
+    for f in ["scene.toml", "summary.json"] {
+        std::fs::copy(src.join(f), dst.join(f)).unwrap();
+    }
+    dst
+}
+
+#[test]
+fn normal_mobility_scales_out_the_recovery_error() {
+    let scaled = |name: &str| {
+        let m = normal_mobility::scale_run(&committed_run(name)).unwrap_or_else(|e| panic!("{e}"));
+        let [raw, s] = m.k_tau_r.expect("a recovery fit");
+        eprintln!("{name}: r_inf {:.5}, k tau_r {raw:.4} -> {s:.4}", m.r_inf);
+        assert!(m.tested, "{}", m.note);
+        (raw, s)
+    };
+    let (raw5, s5) = scaled("a5_ca0.05_cosine_none");
+    let (raw8, s8) = scaled("a8_ca0.05_cosine_none");
+    let (_, roma5) = scaled("a5_ca0.05_roma3_none");
+    // Measured 11.6 % raw, 0.56 % scaled.
+    assert!((raw5 - raw8) / raw8 > 0.08, "raw {raw5:.4} vs {raw8:.4}");
+    assert!(
+        ((s5 - s8) / s8).abs() < 0.015,
+        "scaled k tau_r {s5:.4} (a = 5) vs {s8:.4} (a = 8)"
+    );
+    // Measured 0.14 %.
+    assert!(
+        ((roma5 - s8) / s8).abs() < 0.015,
+        "scaled k tau_r roma3 a = 5 {roma5:.4} vs cosine a = 8 {s8:.4}"
     );
 }

@@ -34,6 +34,9 @@ use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
 use std::path::Path;
 
+use crate::io::RunFolder;
+use crate::scene::Scene;
+
 /// Box side for a shell of radius `a`: `ratio`·a, rounded for whole radii; for a radius
 /// between nodes rounded up with two nodes to spare (the kernel's reach).
 pub fn box_side(a: Real, ratio: Real) -> usize {
@@ -225,6 +228,97 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
     std::fs::write(out.join("normal_mobility.md"), markdown(&result, full))
         .map_err(|e| format!("{}: {e}", out.display()))?;
     Ok(result)
+}
+
+/// A finished run's time scales scaled by its own marker shell's normal mobility
+/// (`capsule mobility`, written to the run folder's `mobility.json`): kτ (continuum, radius a)
+/// = kτ (run) · r∞(a_m) · a/a_m, the model `reports/normal_mobility/` tested.
+#[derive(Clone, Debug, Serialize, Deserialize)]
+pub struct ScaledTimeScales {
+    /// The scene's radius a (lattice units).
+    pub radius: Real,
+    /// The markers' radius a_m (a, or a − δ with the radius correction).
+    pub marker_radius: Real,
+    /// r∞ of the run's shell (kernel, a_m, mesh level) under the normal l = 2 load.
+    pub r_inf: Real,
+    /// r∞ · a/a_m.
+    pub factor: Real,
+    /// The run's kτ_s (eq. 4.1) and its scaled value, when the fit succeeded.
+    pub k_tau_s: Option<[Real; 2]>,
+    /// The run's kτ_r (eq. 4.2) and its scaled value, when the fit succeeded.
+    pub k_tau_r: Option<[Real; 2]>,
+    /// Whether the scaling was tested for a scene like this one, and what was found.
+    pub tested: bool,
+    /// What the test found for scenes like this one, or why it does not apply.
+    pub note: String,
+    /// The shell's measurement.
+    pub shell: Isolated,
+}
+
+/// Measures the normal mobility of the marker shell of the finished run in `dir` and scales
+/// its time scales (see [`ScaledTimeScales`]); writes `mobility.json` there.
+pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
+    let folder = RunFolder::new(dir);
+    let text = std::fs::read_to_string(folder.scene()).map_err(|e| {
+        format!(
+            "{}: {e} (not a run folder: `capsule run` writes scene.toml there)",
+            folder.scene().display()
+        )
+    })?;
+    let scene =
+        Scene::from_toml(&text).map_err(|e| format!("{}: {e}", folder.scene().display()))?;
+    if !folder.summary().exists() {
+        return Err(format!(
+            "{}: the run has not finished (no summary.json)",
+            dir.display()
+        ));
+    }
+    let summary = folder.read_summary()?;
+    let (c, n, p) = (&scene.capsule, &scene.numerics, &scene.physics);
+    let kernel = KernelKind::ALL
+        .into_iter()
+        .find(|k| k.name() == n.kernel)
+        .ok_or_else(|| format!("numerics.kernel `{}` has no shell measurement", n.kernel))?;
+    let a_m = crate::ibm::hydrodynamic::membrane_radius(c.radius, &n.kernel, &n.radius_correction)
+        .ok_or_else(|| format!("numerics.radius_correction `{}`", n.radius_correction))?;
+    let shell = isolated(
+        ShellSpec {
+            a: a_m,
+            level: c.mesh_level,
+            kernel,
+        },
+        Load::Normal,
+    )?;
+    let factor = shell.compliance * c.radius / a_m;
+    let k_tau = |fit: &str| summary[fit]["k_tau"].as_f64().map(|t| [t, t * factor]);
+    let tested = p.v == 1.0 && p.eta == 0.0;
+    let note = if tested {
+        "tested at V = 1, eta = 0 (reports/normal_mobility/): the scaled k tau_r does not depend on a or the \
+         kernel (Ca = 0.0125, 0.05; a = 5-8); the scaled k tau_s only at Ca = 0.0125 (at Ca = 0.05 the raw one \
+         is the closer to a-independent)"
+            .to_string()
+    } else {
+        format!(
+            "not tested at V = {}, eta = {}: with a viscosity ratio the continuum's mobility and the lattice's \
+             viscosity field differ, and membrane viscosity dissipates outside the fluid",
+            p.v, p.eta
+        )
+    };
+    let scaled = ScaledTimeScales {
+        radius: c.radius,
+        marker_radius: a_m,
+        r_inf: shell.compliance,
+        factor,
+        k_tau_s: k_tau("response_fit"),
+        k_tau_r: k_tau("recovery_fit"),
+        tested,
+        note,
+        shell,
+    };
+    let out = folder.mobility();
+    std::fs::write(&out, serde_json::to_string_pretty(&scaled).unwrap())
+        .map_err(|e| format!("{}: {e}", out.display()))?;
+    Ok(scaled)
 }
 
 fn markdown(r: &NormalMobility, full: bool) -> String {

@@ -54,6 +54,8 @@ impl RunFolder {
     pub(crate) const PLOT: &'static str = "d_xy.svg";
     /// An ensemble member's error.
     pub const FAILED: &'static str = "failed.txt";
+    /// The time scales scaled by the shell's normal mobility (`capsule mobility`).
+    pub const MOBILITY: &'static str = "mobility.json";
     /// The ParaView collection of membrane surfaces.
     pub(crate) const CAPSULE_PVD: &'static str = "capsule.pvd";
     /// The ParaView collection of lattice fields.
@@ -95,6 +97,10 @@ impl RunFolder {
     pub fn failed(&self) -> PathBuf {
         self.dir.join(Self::FAILED)
     }
+    /// `mobility.json`.
+    pub fn mobility(&self) -> PathBuf {
+        self.dir.join(Self::MOBILITY)
+    }
     /// `capsule.pvd`.
     pub(crate) fn capsule_pvd(&self) -> PathBuf {
         self.dir.join(Self::CAPSULE_PVD)
@@ -122,6 +128,7 @@ impl RunFolder {
             Self::SUMMARY,
             Self::PLOT,
             Self::FAILED,
+            Self::MOBILITY,
             Self::CAPSULE_PVD,
             Self::FLUID_PVD,
             super::LOCK_FILE,
