@@ -291,17 +291,18 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
     )?;
     let factor = shell.compliance * c.radius / a_m;
     let k_tau = |fit: &str| summary[fit]["k_tau"].as_f64().map(|t| [t, t * factor]);
-    let tested = p.v == 1.0 && p.eta == 0.0;
+    let tested = p.v == 1.0 && p.eta == 0.0 && p.eb == 0.0;
     let note = if tested {
-        "tested at V = 1, eta = 0 (reports/normal_mobility/): the scaled k tau_r does not depend on a or the \
+        "tested at V = 1, eta = 0, Eb = 0 (reports/normal_mobility/): the scaled k tau_r does not depend on a or the \
          kernel (Ca = 0.0125, 0.05; a = 5-8); the scaled k tau_s only at Ca = 0.0125 (at Ca = 0.05 the raw one \
          is the closer to a-independent)"
             .to_string()
     } else {
         format!(
-            "not tested at V = {}, eta = {}: with a viscosity ratio the continuum's mobility and the lattice's \
-             viscosity field differ, and membrane viscosity dissipates outside the fluid",
-            p.v, p.eta
+            "not tested at V = {}, eta = {}, Eb = {}: with a viscosity ratio the continuum's mobility and the \
+             lattice's viscosity field differ, membrane viscosity dissipates outside the fluid, and bending was \
+             not among the runs the scaling was tested on",
+            p.v, p.eta, p.eb
         )
     };
     let scaled = ScaledTimeScales {
