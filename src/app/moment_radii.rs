@@ -35,6 +35,10 @@
 //! r(L) = r∞ + c/L³ for the compliance r = E′/E₀ (or Ω′/Ω₀). The rotation follows the law from
 //! L = 4a on; the strain does not (see [`boxes`]), so its radius is taken from boxes of 8a and
 //! 12a where they were run, and the smaller pair's error is stated beside it.
+//!
+//! The strain load split into its normal part 5μ(n·E₀·n)n and its tangential rest
+//! ([`Load::Normal`], [`Load::Tangential`]) is measured by [`super::normal_mobility`], by the
+//! markers' normal velocities rather than a linear field ([`normal_response`]).
 
 use super::hydrodynamic_radius::{level_for, KernelKind};
 use super::shell::{run_until_steady, Shell};
