@@ -16,10 +16,11 @@
 //!
 //! 3. The model: scaled by its own shell's r∞ · a/a_m (`capsule mobility`), the recovery time of
 //!    the committed runs `reports/recovery_stages/a{5,8}_ca0.05_cosine_none` (elastic,
-//!    Ca = 0.05, V = 1, 1280 triangles) no longer depends on a: raw 0.8614 and 0.7669 (11.6 %
-//!    apart), scaled 0.6962 and 0.7001 (0.56 %); asserted within 1.5 %. Roma's 3-point kernel
-//!    at a = 5 (raw 0.8089) scales to 0.7011, within 1.5 % of the cosine's a = 8 (0.14 %).
-//!    Both bounds are about 3× the measured, and a tenth of the raw spread. About 15 s more.
+//!    Ca = 0.05, V = 1, 1280 triangles) no longer depends on a: raw 0.8614 and 0.7669 (12.3 %
+//!    apart, of the a = 8 value; asserted > 8 %), scaled 0.6962 and 0.7001 (0.56 %); asserted
+//!    within 1.5 % (about 3× the measured, an eighth of the raw gap). Roma's 3-point kernel at
+//!    a = 5 (raw 0.8089) scales to 0.7011, 0.14 % from the cosine's a = 8; held to the same
+//!    1.5 %, the bound of the cosine pair. About 15 s more.
 //!
 //! Full tier (`#[ignore]`, about 10 minutes of one core): `capsule report normal_mobility
 //! --tier full` (normal and tangential parts at a = 4, 5, 6, 8, 12; the capsule runs' shells).
@@ -115,7 +116,7 @@ fn normal_mobility_scales_out_the_recovery_error() {
     let (raw5, s5) = scaled("a5_ca0.05_cosine_none");
     let (raw8, s8) = scaled("a8_ca0.05_cosine_none");
     let (_, roma5) = scaled("a5_ca0.05_roma3_none");
-    // Measured 11.6 % raw, 0.56 % scaled.
+    // Measured 12.3 % raw, 0.56 % scaled.
     assert!((raw5 - raw8) / raw8 > 0.08, "raw {raw5:.4} vs {raw8:.4}");
     assert!(
         ((s5 - s8) / s8).abs() < 0.015,

@@ -35,7 +35,6 @@ use std::fmt::Write as _;
 use std::path::Path;
 
 use crate::io::RunFolder;
-use crate::scene::Scene;
 
 /// Box side for a shell of radius `a`: `ratio`·a, rounded for whole radii; for a radius
 /// between nodes rounded up with two nodes to spare (the kernel's reach).
@@ -86,13 +85,16 @@ pub fn convergence_ladder(full: bool) -> Vec<ShellSpec> {
 /// 3-point kernel at a) and `reports/paper_base/` (cosine, level 4 at a = 8 and 12.5, no
 /// correction).
 pub fn capsule_shells() -> Vec<ShellSpec> {
-    let offset = crate::ibm::hydrodynamic::radius_offset("cosine").unwrap_or(0.0);
     let (cos, roma) = (KernelKind::Cosine, KernelKind::Roma3);
     let shell = |a, level, kernel| ShellSpec { a, level, kernel };
+    let corrected = |a| {
+        crate::ibm::hydrodynamic::membrane_radius(a, cos.name(), "hydrodynamic")
+            .expect("the cosine kernel has a measured offset")
+    };
     let mut v = Vec::new();
     for a in [4.0, 5.0, 6.0, 8.0] {
         v.push(shell(a, 3, cos));
-        v.push(shell(a - offset, 3, cos));
+        v.push(shell(corrected(a), 3, cos));
         v.push(shell(a, 3, roma));
     }
     v.push(shell(8.0, 4, cos));
@@ -259,14 +261,7 @@ pub struct ScaledTimeScales {
 /// its time scales (see [`ScaledTimeScales`]); writes `mobility.json` there.
 pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
     let folder = RunFolder::new(dir);
-    let text = std::fs::read_to_string(folder.scene()).map_err(|e| {
-        format!(
-            "{}: {e} (not a run folder: `capsule run` writes scene.toml there)",
-            folder.scene().display()
-        )
-    })?;
-    let scene =
-        Scene::from_toml(&text).map_err(|e| format!("{}: {e}", folder.scene().display()))?;
+    let scene = super::run::read_run_scene(&folder)?;
     if !folder.summary().exists() {
         return Err(format!(
             "{}: the run has not finished (no summary.json)",

@@ -676,19 +676,24 @@ fn d_xy_plot(
     plot
 }
 
+/// The scene of the run in `folder`, as its `scene.toml` records it; a folder without one is
+/// named as not a run folder.
+pub(crate) fn read_run_scene(folder: &RunFolder) -> Result<Scene, String> {
+    let text = std::fs::read_to_string(folder.scene()).map_err(|e| {
+        format!(
+            "{}: {e} (not a run folder: `capsule run` writes scene.toml there)",
+            folder.scene().display()
+        )
+    })?;
+    Scene::from_toml(&text).map_err(|e| format!("{}: {e}", folder.scene().display()))
+}
+
 /// `capsule replot DIR`: draws a run's `d_xy.svg` again from its folder (`scene.toml` and
 /// `timeseries.csv`) in the current plotting style, running nothing. The fits are those of the
 /// finished run, bit for bit: the time series holds every sample at full precision.
 pub fn replot(out: &Path) -> Result<PathBuf, RunError> {
     let folder = RunFolder::new(out);
-    let text = std::fs::read_to_string(folder.scene()).map_err(|e| {
-        RunError::Output(format!(
-            "{}: {e} (not a run folder: `capsule run` writes scene.toml there)",
-            folder.scene().display()
-        ))
-    })?;
-    let scene = Scene::from_toml(&text)
-        .map_err(|e| RunError::Output(format!("{}: {e}", folder.scene().display())))?;
+    let scene = read_run_scene(&folder).map_err(RunError::Output)?;
     let units = scene
         .lattice_units()
         .map_err(|e| RunError::Output(format!("{}: {e}", folder.scene().display())))?;
