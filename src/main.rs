@@ -154,8 +154,10 @@ enum Cmd {
     },
     /// Scales a finished run's kτ_s and kτ_r by its own marker shell's normal mobility
     /// (measured now in two periodic boxes: seconds at a ≤ 8, about 1.5 min of one core at
-    /// a = 12.5; `reports/normal_mobility/`): kτ · r∞ · a/a_m, tested at V = 1, η = 0, Eb = 0, where it
-    /// removes kτ_r's resolution error. Writes `mobility.json` into each run folder.
+    /// a = 12.5; at the run's τ and viscosity ratio; `reports/normal_mobility/`): kτ · r∞ · a/a_m.
+    /// It removes kτ_r's resolution error at Ca ≤ 0.05 without bending for V = 1, η = 0 and for
+    /// V = 0.2; the `tested` column and `mobility.json`'s note say where it does not. Writes
+    /// `mobility.json` into each run folder.
     Mobility {
         /// Finished run folders.
         #[arg(required = true)]

@@ -34,6 +34,7 @@ fn run(a: f64, l: usize, load: Load) -> Measurement {
         kernel: KernelKind::Cosine,
         load,
         re: 1e-3,
+        viscosity_ratio: 1.0,
     };
     let m = measure(&c).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(

@@ -14,18 +14,31 @@
 //!    taking the continuum's r = 1 as the limit, is measured 1.70; asserted in 1.4–2.4 (the
 //!    full tier's next step, 8 → 12, measures 1.94).
 //!
-//! 3. The model: scaled by its own shell's r∞ · a/a_m (`capsule mobility`), the recovery time of
-//!    the committed runs `reports/recovery_stages/a{5,8}_ca0.05_cosine_none` (elastic,
-//!    Ca = 0.05, V = 1, 1280 triangles) no longer depends on a: raw 0.8614 and 0.7669 (12.3 %
-//!    apart, of the a = 8 value; asserted > 8 %), scaled 0.6962 and 0.7001 (0.56 %); asserted
-//!    within 1.5 % (about 3× the measured, an eighth of the raw gap). Roma's 3-point kernel at
-//!    a = 5 (raw 0.8089) scales to 0.7011, 0.14 % from the cosine's a = 8; held to the same
-//!    1.5 %, the bound of the cosine pair. About 15 s more.
+//! 3. The model: scaled by its own shell's r∞ · a/a_m (`capsule mobility`, the shell at the
+//!    run's τ = 2), the recovery time of the committed runs
+//!    `reports/recovery_stages/a{5,8}_ca0.05_cosine_none` (elastic, Ca = 0.05, V = 1, 1280
+//!    triangles) no longer depends on a: raw 0.8614 and 0.7669 (12.3 % apart, of the a = 8
+//!    value; asserted > 8 %), scaled 0.6989 and 0.7013 (0.34 %; with the shells at τ = 1.5 of
+//!    `reports/normal_mobility/scaling.md` 0.6962 and 0.7001, 0.56 %); asserted within 1.5 %
+//!    (about 3× the larger measured, an eighth of the raw gap). Roma's 3-point kernel at a = 5
+//!    (raw 0.8089) scales to 0.7040, 0.39 % from the cosine's a = 8 (0.14 % at τ = 1.5); held
+//!    to the same 1.5 %, the bound of the cosine pair. About 15 s more.
+//!
+//! 4. The viscosity field (eqs. 2.9–2.10, μ = λμ inside) about the same shells: the clean
+//!    interface's l = 2 mobility is m_2(λ) = 10(λ+1)/((2λ+3)(19λ+16)) (Rallison 1980's drop
+//!    relaxation rate over the mode's restoring traction; 0.178 at λ = 0.2, 0.0416 at λ = 5,
+//!    against 4/35 = 0.114 at 1). With r the lattice's mobility over m_2(λ), the deficit
+//!    1 − r∞ falls at second order towards 0 at λ = 0.2 and 5 as at 1 (a = 4 to 8: measured
+//!    orders 1.76 and 1.70, r∞ 0.720 → 0.917 and 0.803 → 0.939); asserted r∞ < 1 and the order
+//!    in 1.4–2.4, the bound of claim 2. Were the field's viscosity wrong by a factor, the limit
+//!    would not be 1 and the order would fall out of the band (against λ = 1's m_2 the λ = 5
+//!    shell's r would be 0.34). About 10 s.
 //!
 //! Full tier (`#[ignore]`, about 10 minutes of one core): `capsule report normal_mobility
 //! --tier full` (normal and tangential parts at a = 4, 5, 6, 8, 12; the capsule runs' shells).
 //! The continuum limit is the analytic m_2 = 4/35: r∞ extrapolated at second order through
-//! a = 8 and 12 is 1 within 0.01 (measured 0.998). `reports/normal_mobility/` holds the run
+//! a = 8 and 12 is 1 within 0.01 (measured 0.998; with the viscosity field 0.9995 at λ = 0.2
+//! and 0.9977 at λ = 5, the same bound). `reports/normal_mobility/` holds the run
 //! and `scaling.py`, which sets the capsules' kτ beside these r∞.
 
 use crate::common::out_dir;
@@ -63,6 +76,51 @@ fn normal_mobility_quick() {
     );
 }
 
+/// r∞ of each shell under the normal load, printed.
+fn compliances(shells: &[ShellSpec]) -> Vec<(f64, f64)> {
+    shells
+        .iter()
+        .map(|&s| {
+            let i = isolated(s, Load::Normal).unwrap_or_else(|e| panic!("{e}"));
+            eprintln!(
+                "normal V = {} a = {} level {}: r(4a) {:.5}, r(6a) {:.5}, r_inf {:.5}",
+                s.viscosity_ratio,
+                s.a,
+                s.level,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.compliance
+            );
+            (s.a, i.compliance)
+        })
+        .collect()
+}
+
+#[test]
+fn viscosity_field_shell_converges_to_the_drop_mobility() {
+    for lambda in [0.2, 5.0] {
+        let shells: Vec<ShellSpec> = normal_mobility::ratio_ladder(false)
+            .into_iter()
+            .filter(|s| s.viscosity_ratio == lambda)
+            .collect();
+        let rs = compliances(&shells);
+        // Claim 4 (measured r_inf 0.720, 0.917 at 0.2; 0.803, 0.939 at 5).
+        for &(a, r) in &rs {
+            assert!(
+                r < 1.0,
+                "V = {lambda}, a = {a}: r_inf = {r:.5} is not below 1"
+            );
+        }
+        // Measured orders 1.76 (0.2) and 1.70 (5).
+        let p = order(rs[0].0, 1.0 - rs[0].1, rs[1].0, 1.0 - rs[1].1).expect("both below 1");
+        eprintln!("V = {lambda}: observed order of 1 - r_inf from a = 4 to 8: {p:.3}");
+        assert!(
+            (1.4..2.4).contains(&p),
+            "V = {lambda}: order {p:.3} of the deficit against m_2(V) outside 1.4–2.4"
+        );
+    }
+}
+
 #[test]
 #[ignore = "full tier: normal and tangential loads at a = 4 ... 12 and the capsule runs' shells, about 10 minutes of one core"]
 fn normal_mobility_full() {
@@ -88,6 +146,23 @@ fn normal_mobility_full() {
         (r_inf - 1.0).abs() < 0.01,
         "the normal mobility's limit {r_inf:.4} is not the continuum's 4/35 within 1 %"
     );
+    // The same through the viscosity ratio's ladders (measured 0.9995 at 0.2, 0.9977 at 5).
+    for lambda in [0.2, 5.0] {
+        let at = |a: f64| {
+            r.ratio_convergence
+                .iter()
+                .find(|i| i.shell.a == a && i.shell.viscosity_ratio == lambda)
+                .map(|i| i.compliance)
+                .unwrap()
+        };
+        let (r8, r12) = (at(8.0), at(12.0));
+        let r_inf = (r12 * 144.0 - r8 * 64.0) / 80.0;
+        eprintln!("V = {lambda}: r_inf(8) {r8:.5}, r_inf(12) {r12:.5}: limit {r_inf:.4}");
+        assert!(
+            (r_inf - 1.0).abs() < 0.01,
+            "V = {lambda}: the limit {r_inf:.4} is not the drop's m_2(V) within 1 %"
+        );
+    }
 }
 
 /// Copies a committed run's scene and summary into the case's folder (so that
@@ -116,13 +191,13 @@ fn normal_mobility_scales_out_the_recovery_error() {
     let (raw5, s5) = scaled("a5_ca0.05_cosine_none");
     let (raw8, s8) = scaled("a8_ca0.05_cosine_none");
     let (_, roma5) = scaled("a5_ca0.05_roma3_none");
-    // Measured 12.3 % raw, 0.56 % scaled.
+    // Measured 12.3 % raw, 0.34 % scaled.
     assert!((raw5 - raw8) / raw8 > 0.08, "raw {raw5:.4} vs {raw8:.4}");
     assert!(
         ((s5 - s8) / s8).abs() < 0.015,
         "scaled k tau_r {s5:.4} (a = 5) vs {s8:.4} (a = 8)"
     );
-    // Measured 0.14 %.
+    // Measured 0.39 %.
     assert!(
         ((roma5 - s8) / s8).abs() < 0.015,
         "scaled k tau_r roma3 a = 5 {roma5:.4} vs cosine a = 8 {s8:.4}"

@@ -42,8 +42,10 @@
 
 use super::hydrodynamic_radius::{level_for, KernelKind};
 use super::shell::{run_until_steady, Shell};
+use crate::ibm::Grid;
 use crate::ibm::{Cosine4, DeltaKernel, Peskin4, Roma3};
-use crate::lbm::{viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
+use crate::lbm::{rate_of_viscosity, viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
+use crate::viscosity::ViscosityField;
 use crate::Real;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -98,6 +100,19 @@ pub struct Case {
     pub load: Load,
     /// Target Reynolds number U a/ν with U the imposed surface speed (ε a or ω a).
     pub re: Real,
+    /// Viscosity ratio λ = μ_inside/μ_outside, set on the lattice by the viscosity field of
+    /// eqs. 2.9–2.10 about the markers as a capsule run sets it (1: no field, τ everywhere).
+    /// Only [`Load::Normal`] has a continuum reference at λ ≠ 1 ([`drop_mobility_l2`]).
+    #[serde(default = "unit_ratio", skip_serializing_if = "is_unit_ratio")]
+    pub viscosity_ratio: Real,
+}
+
+fn unit_ratio() -> Real {
+    1.0
+}
+
+fn is_unit_ratio(r: &Real) -> bool {
+    *r == 1.0
 }
 
 /// One measured moment radius.
@@ -160,22 +175,34 @@ pub(crate) fn normal_mobility(l: u32) -> Real {
     2.0 * l * (l + 1.0) / ((2.0 * l - 1.0) * (2.0 * l + 1.0) * (2.0 * l + 3.0))
 }
 
+/// The l = 2 normal mobility of a spherical interface with viscosity ratio λ = μ_in/μ_out
+/// and continuous tangential stress (a clean drop's interface, loaded only normally):
+/// u·n = m_2(λ) σ R/μ_out Y_2 under σ Y_2 n, m_2(λ) = 10(λ+1)/((2λ+3)(19λ+16)). It is
+/// Rallison's (1980) relaxation rate of a drop's l = 2 shape mode, 40(λ+1)/((2λ+3)(19λ+16))
+/// γ/(μR), divided by the mode's restoring traction (l−1)(l+2) γ/R² = 4γ/R²; at λ = 1 it is
+/// [`normal_mobility`]`(2)` = 4/35.
+pub fn drop_mobility_l2(lambda: Real) -> Real {
+    10.0 * (lambda + 1.0) / ((2.0 * lambda + 3.0) * (19.0 * lambda + 16.0))
+}
+
 /// The share of the strain load's normal velocity u·n = rate · a Y (Y = n·E₀·n = 2 n_x n_y)
 /// that a continuum shell gives to each of its parts: 5 m_2 = 4/7 to the normal traction,
-/// the rest, 3/7, to the tangential one.
-pub(crate) fn normal_share(load: Load) -> Real {
+/// the rest, 3/7, to the tangential one. At a viscosity ratio λ ≠ 1 the normal part's is
+/// 5 m_2(λ) ([`drop_mobility_l2`]); the tangential part has no reference there.
+pub(crate) fn normal_share(load: Load, lambda: Real) -> Real {
     match load {
-        Load::Normal => 5.0 * normal_mobility(2),
+        Load::Normal => 5.0 * drop_mobility_l2(lambda),
         Load::Tangential => 1.0 - 5.0 * normal_mobility(2),
         _ => 1.0,
     }
 }
 
 /// A split load's response: the weighted projection α of the markers' normal velocities on
-/// Y = 2 n_x n_y, as a rate α/(a · share) ([`normal_share`]), so that a continuum shell at
-/// the marker radius has response = rate.
+/// Y = 2 n_x n_y, as a rate α/(a · share) ([`normal_share`] at viscosity ratio `lambda`), so
+/// that a continuum shell at the marker radius has response = rate.
 pub(crate) fn normal_response(
     load: Load,
+    lambda: Real,
     offsets: &[Vector3<Real>],
     u: &[Vector3<Real>],
     w: &[Real],
@@ -188,7 +215,7 @@ pub(crate) fn normal_response(
         uy += w * u.dot(&n) * y;
         yy += w * y * y;
     }
-    uy / yy / (a * normal_share(load))
+    uy / yy / (a * normal_share(load, lambda))
 }
 
 /// The weighted least-squares linear field u = u₀ + G r through velocities `u` at offsets `r`
@@ -229,7 +256,16 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let params = LatticeParams::new(Dims::new(l, l, l), case.tau, Boundary::Periodic);
     let mut lat = Lattice::new(params).map_err(|e| e.to_string())?;
     let mu = viscosity_of_rate(1.0 / case.tau); // ρ = 1
-                                                // The imposed rate for the target Re: surface speed U = rate · a, Re = U a/ν.
+    if case.viscosity_ratio != 1.0 {
+        if case.load != Load::Normal {
+            return Err(format!(
+                "viscosity ratio {}: only the normal load has a continuum reference there",
+                case.viscosity_ratio
+            ));
+        }
+        set_viscosity_field(&mut lat, &shell, case.viscosity_ratio * mu, mu)?;
+    }
+    // The imposed rate for the target Re: surface speed U = rate · a, Re = U a/ν.
     let rate = case.re * mu / (case.a * case.a);
     let offsets: Vec<Vector3<Real>> = shell.mesh.vertices.clone();
     let mut forces: Vec<Vector3<Real>> = offsets
@@ -251,9 +287,14 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
         shell.velocities::<K>(lat, &mut vel);
         (u0, g) = fit_linear(&offsets, &vel, &shell.areas).ok_or("singular marker moments")?;
         response = match case.load {
-            Load::Normal | Load::Tangential => {
-                normal_response(case.load, &offsets, &vel, &shell.areas, case.a)
-            }
+            Load::Normal | Load::Tangential => normal_response(
+                case.load,
+                case.viscosity_ratio,
+                &offsets,
+                &vel,
+                &shell.areas,
+                case.a,
+            ),
             load => response_of(load, &g),
         };
         Ok(response)
@@ -287,6 +328,27 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
         delta: radius - case.a,
         wall_seconds: start.elapsed().as_secs_f64(),
     })
+}
+
+/// Eq. 2.10 about the held shell on the whole periodic box (μ_c inside, μ_a outside, the
+/// smoothed Heaviside of eq. 2.9 between), set as the lattice's relaxation-rate field, as
+/// the coupling sets it about a capsule.
+fn set_viscosity_field(
+    lat: &mut Lattice,
+    shell: &Shell,
+    mu_c: Real,
+    mu_a: Real,
+) -> Result<(), String> {
+    let d = lat.dims();
+    let grid = Grid::new(d.nx, d.ny, d.nz, [true; 3]);
+    let mut field = ViscosityField::new(grid, &shell.mesh);
+    let mut mu = vec![0.0; grid.len()];
+    field.update(&shell.markers(), mu_c, mu_a, &mut mu);
+    let s = lat.try_s_nu_field_mut().map_err(|e| e.to_string())?;
+    for (s, m) in s.iter_mut().zip(&mu) {
+        *s = rate_of_viscosity(*m);
+    }
+    lat.check_rate_field().map_err(|e| e.to_string())
 }
 
 /// The isolated shell's radius from two boxes: r(L) = r∞ + c/L³ through (L₁, r₁), (L₂, r₂);
@@ -342,6 +404,7 @@ pub fn ladder(full: bool) -> Vec<Case> {
                         kernel,
                         load,
                         re: 1e-3,
+                        viscosity_ratio: 1.0,
                     });
                 }
             }

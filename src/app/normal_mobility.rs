@@ -56,10 +56,49 @@ pub struct ShellSpec {
     /// The delta kernel.
     #[serde(default = "cosine")]
     pub kernel: KernelKind,
+    /// Relaxation time of the outer fluid.
+    #[serde(default = "tau_default")]
+    pub tau: Real,
+    /// Viscosity ratio λ = μ_inside/μ_outside (the viscosity field about the markers).
+    #[serde(default = "unit")]
+    pub viscosity_ratio: Real,
 }
 
 fn cosine() -> KernelKind {
     KernelKind::Cosine
+}
+
+fn tau_default() -> Real {
+    TAU
+}
+
+fn unit() -> Real {
+    1.0
+}
+
+/// The relaxation time of the ladders (the capsule runs' is 2; see [`ratio_shells`]).
+pub const TAU: Real = 1.5;
+
+impl ShellSpec {
+    /// A shell at τ = [`TAU`] with the same fluid inside and out.
+    pub fn new(a: Real, level: u32, kernel: KernelKind) -> ShellSpec {
+        ShellSpec {
+            a,
+            level,
+            kernel,
+            tau: TAU,
+            viscosity_ratio: 1.0,
+        }
+    }
+
+    /// The same shell at relaxation time `tau` and viscosity ratio `lambda`.
+    pub fn with_fluid(self, tau: Real, lambda: Real) -> ShellSpec {
+        ShellSpec {
+            tau,
+            viscosity_ratio: lambda,
+            ..self
+        }
+    }
 }
 
 /// The convergence ladder: a = 4, 5, 6, 8 and (full) 12, each with the mesh of mean edge
@@ -72,11 +111,7 @@ pub fn convergence_ladder(full: bool) -> Vec<ShellSpec> {
     };
     radii
         .iter()
-        .map(|&a| ShellSpec {
-            a,
-            level: level_for(a, 0.7),
-            kernel: KernelKind::Cosine,
-        })
+        .map(|&a| ShellSpec::new(a, level_for(a, 0.7), KernelKind::Cosine))
         .collect()
 }
 
@@ -86,7 +121,7 @@ pub fn convergence_ladder(full: bool) -> Vec<ShellSpec> {
 /// correction).
 pub fn capsule_shells() -> Vec<ShellSpec> {
     let (cos, roma) = (KernelKind::Cosine, KernelKind::Roma3);
-    let shell = |a, level, kernel| ShellSpec { a, level, kernel };
+    let shell = ShellSpec::new;
     let corrected = |a| {
         crate::ibm::hydrodynamic::membrane_radius(a, cos.name(), "hydrodynamic")
             .expect("the cosine kernel has a measured offset")
@@ -102,16 +137,50 @@ pub fn capsule_shells() -> Vec<ShellSpec> {
     v
 }
 
+/// The convergence ladder's shells ([`convergence_ladder`]) with the viscosity field of a
+/// viscosity ratio λ = 0.2 and 5 (the Table 1 ensembles' extremes) about them, at τ = [`TAU`]
+/// outside: the lattice's viscosity field (eqs. 2.9–2.10) against the clean interface's l = 2
+/// mobility m_2(λ) ([`super::moment_radii::drop_mobility_l2`]).
+pub fn ratio_ladder(full: bool) -> Vec<ShellSpec> {
+    [0.2, 5.0]
+        .into_iter()
+        .flat_map(|lambda| {
+            convergence_ladder(full)
+                .into_iter()
+                .map(move |s| s.with_fluid(TAU, lambda))
+        })
+        .collect()
+}
+
+/// The shells of the Table 1 ensembles' capsule runs (`reports/table1/radius_*`: cosine,
+/// radius correction, 1280 triangles, a = 5 and 8; `reports/table1/a12.5_one_v_*`: 5120
+/// triangles, a = 12.5), at the runs' τ = 2 and each viscosity ratio of the ensembles,
+/// V = 0.2, 1, 5: whether the normal mobility's deficit also scales out the resolution
+/// error of kτ at V ≠ 1 and with bending or membrane viscosity.
+pub fn ratio_shells() -> Vec<ShellSpec> {
+    let cos = KernelKind::Cosine;
+    let mut v = Vec::new();
+    for (a, level) in [(5.0, 3), (8.0, 3), (12.5, 4)] {
+        let a_m = crate::ibm::hydrodynamic::membrane_radius(a, cos.name(), "hydrodynamic")
+            .expect("the cosine kernel has a measured offset");
+        for lambda in [0.2, 1.0, 5.0] {
+            v.push(ShellSpec::new(a_m, level, cos).with_fluid(2.0, lambda));
+        }
+    }
+    v
+}
+
 /// The two-box cases of a shell under `load`.
 pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
     [4.0, 6.0].map(|ratio| Case {
         a: shell.a,
         mesh_level: shell.level,
         l: box_side(shell.a, ratio),
-        tau: 1.5,
+        tau: shell.tau,
         kernel: shell.kernel,
         load,
         re: 1e-3,
+        viscosity_ratio: shell.viscosity_ratio,
     })
 }
 
@@ -167,6 +236,13 @@ pub struct NormalMobility {
     pub convergence: Vec<Isolated>,
     /// The capsule runs' shells, normal load (full tier).
     pub capsules: Vec<Isolated>,
+    /// The convergence ladder's shells with a viscosity ratio ([`ratio_ladder`]), normal load.
+    #[serde(default)]
+    pub ratio_convergence: Vec<Isolated>,
+    /// The Table 1 runs' shells at τ = 2 and V = 0.2, 1, 5, normal load (full tier;
+    /// [`ratio_shells`]).
+    #[serde(default)]
+    pub ratios: Vec<Isolated>,
 }
 
 /// Runs the ladders and writes `normal_mobility.json` and `.md` to `out`; results already in
@@ -178,11 +254,20 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
         .ok()
         .and_then(|t| serde_json::from_str(&t).ok());
     let mut known: Vec<Isolated> = old
-        .map(|o| o.convergence.into_iter().chain(o.capsules).collect())
+        .map(|o| {
+            o.convergence
+                .into_iter()
+                .chain(o.capsules)
+                .chain(o.ratio_convergence)
+                .chain(o.ratios)
+                .collect()
+        })
         .unwrap_or_default();
     let mut result = NormalMobility {
         convergence: Vec::new(),
         capsules: Vec::new(),
+        ratio_convergence: Vec::new(),
+        ratios: Vec::new(),
     };
     // Each shell once: the capsule shells repeat a = 4 of the convergence ladder.
     let mut get = |shell: ShellSpec, load: Load| -> Result<Isolated, String> {
@@ -220,9 +305,15 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
             result.convergence.push(get(shell, load)?);
         }
     }
+    for shell in ratio_ladder(full) {
+        result.ratio_convergence.push(get(shell, Load::Normal)?);
+    }
     if full {
         for shell in capsule_shells() {
             result.capsules.push(get(shell, Load::Normal)?);
+        }
+        for shell in ratio_shells() {
+            result.ratios.push(get(shell, Load::Normal)?);
         }
     }
     std::fs::write(&json, serde_json::to_string_pretty(&result).unwrap())
@@ -241,7 +332,8 @@ pub struct ScaledTimeScales {
     pub radius: Real,
     /// The markers' radius a_m (a, or a − δ with the radius correction).
     pub marker_radius: Real,
-    /// r∞ of the run's shell (kernel, a_m, mesh level) under the normal l = 2 load.
+    /// r∞ of the run's shell (kernel, a_m, mesh level, the run's τ and viscosity ratio V) under
+    /// the normal l = 2 load, against the continuum's m_2(V).
     pub r_inf: Real,
     /// r∞ · a/a_m.
     pub factor: Real,
@@ -255,6 +347,54 @@ pub struct ScaledTimeScales {
     pub note: String,
     /// The shell's measurement.
     pub shell: Isolated,
+}
+
+/// Whether the scaling was shown to remove kτ_r's resolution error for scenes of this kind,
+/// and what was measured (`reports/normal_mobility/`: each run's kτ_r over a = 5 and 8 at
+/// 1280 triangles, raw and scaled, as the spread max − min over the mean).
+pub fn verdict(ca: Real, v: Real, eta: Real, eb: Real) -> (bool, String) {
+    let near = |x: Real, y: Real| (x - y).abs() < 1e-9;
+    let kind = format!("Ca = {ca}, V = {v}, eta = {eta}, Eb = {eb}");
+    let (tested, found) = if ca > 0.05 {
+        (
+            false,
+            "at Ca = 0.2 (Table 1's ensemble) the scaled k tau_r spreads as much as or more than the raw one              (V = 1, eta = 0: 1.5 % raw, 12.8 % scaled): the large deformation is not the linear mode",
+        )
+    } else if eb > 0.0 {
+        (
+            false,
+            "with bending (Eb = 0.025, Table 1's ensemble) the scaling over-corrects: V = 1, eta = 0, a = 5, 8, 12.5              spread 5.7 % raw, 11.1 % scaled (V = 0.2: 8.8 % and 8.2 %)",
+        )
+    } else if near(v, 1.0) && eta == 0.0 {
+        (
+            true,
+            "holds at V = 1, eta = 0, Eb = 0: the scaled k tau_r does not depend on a or the kernel (Ca = 0.0125,              0.05: spreads 0.2-2.4 % against 8-14 % raw); the scaled k tau_s only at Ca = 0.0125 (at Ca = 0.05 the              raw one is the closer to a-independent)",
+        )
+    } else if near(v, 0.2) {
+        (
+            true,
+            "holds at V = 0.2, Eb = 0, Ca = 0.05 (eta = 0, 5, 10): scaled k tau_r spreads 0.2-1.0 % against 11-13 % raw;              k tau_s does not scale",
+        )
+    } else if near(v, 1.0) {
+        (
+            false,
+            "partly at V = 1 with membrane viscosity (eta = 5, 10; Eb = 0, Ca = 0.05): scaled k tau_r spreads 3.6 %              and 4.4 % against 7.8 % and 6.9 % raw",
+        )
+    } else if near(v, 5.0) {
+        (
+            false,
+            "fails at V = 5 (Eb = 0, Ca = 0.05; eta = 0: 1.1 % raw, 4.4 % scaled), although the shell's mobility              itself converges to the drop's m_2(5) at second order: the viscous interior's resolution error is              elsewhere",
+        )
+    } else {
+        (
+            false,
+            "untested at this viscosity ratio (tested at V = 0.2, 1 and 5)",
+        )
+    };
+    (
+        tested,
+        format!("{kind}: {found} (reports/normal_mobility/)"),
+    )
 }
 
 /// Measures the normal mobility of the marker shell of the finished run in `dir` and scales
@@ -277,29 +417,12 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
     let a_m = crate::ibm::hydrodynamic::membrane_radius(c.radius, &n.kernel, &n.radius_correction)
         .ok_or_else(|| format!("numerics.radius_correction `{}`", n.radius_correction))?;
     let shell = isolated(
-        ShellSpec {
-            a: a_m,
-            level: c.mesh_level,
-            kernel,
-        },
+        ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v),
         Load::Normal,
     )?;
     let factor = shell.compliance * c.radius / a_m;
     let k_tau = |fit: &str| summary[fit]["k_tau"].as_f64().map(|t| [t, t * factor]);
-    let tested = p.v == 1.0 && p.eta == 0.0 && p.eb == 0.0;
-    let note = if tested {
-        "tested at V = 1, eta = 0, Eb = 0 (reports/normal_mobility/): the scaled k tau_r does not depend on a or the \
-         kernel (Ca = 0.0125, 0.05; a = 5-8); the scaled k tau_s only at Ca = 0.0125 (at Ca = 0.05 the raw one \
-         is the closer to a-independent)"
-            .to_string()
-    } else {
-        format!(
-            "not tested at V = {}, eta = {}, Eb = {}: with a viscosity ratio the continuum's mobility and the \
-             lattice's viscosity field differ, membrane viscosity dissipates outside the fluid, and bending was \
-             not among the runs the scaling was tested on",
-            p.v, p.eta, p.eb
-        )
-    };
+    let (tested, note) = verdict(p.ca, p.v, p.eta, p.eb);
     let scaled = ScaledTimeScales {
         radius: c.radius,
         marker_radius: a_m,
@@ -378,6 +501,61 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
             );
         }
     }
+    if !r.ratio_convergence.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## Convergence ladder with a viscosity ratio (normal load, tau = 1.5 outside)\n\n\
+             Viscosity field of eqs. 2.9-2.10 about the markers (mu inside = V mu outside); the continuum reference is \
+             the clean interface's m_2(V) = 10(V+1)/((2V+3)(19V+16)).\n\n\
+             | V | a | level | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|"
+        );
+        let mut prev: Option<&Isolated> = None;
+        for i in &r.ratio_convergence {
+            let p = prev
+                .filter(|p| p.shell.viscosity_ratio == i.shell.viscosity_ratio)
+                .and_then(|p| order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance))
+                .map_or("–".to_string(), |p| format!("{p:.2}"));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
+                i.shell.viscosity_ratio,
+                i.shell.a,
+                i.shell.level,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.compliance,
+                1.0 - i.compliance,
+                p,
+                i.image
+            );
+            prev = Some(i);
+        }
+    }
+    if !r.ratios.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## The Table 1 runs' shells at their tau = 2, with the viscosity ratio (normal load)\n\n\
+             Viscosity field of eqs. 2.9-2.10 about the markers (mu inside = V mu outside); the continuum reference is \
+             the clean interface's m_2(V) = 10(V+1)/((2V+3)(19V+16)).\n\n\
+             | V | m_2(V) | a (markers) | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
+        );
+        for i in &r.ratios {
+            let _ = writeln!(
+                s,
+                "| {} | {:.5} | {:.3} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {:.3} |",
+                i.shell.viscosity_ratio,
+                super::moment_radii::drop_mobility_l2(i.shell.viscosity_ratio),
+                i.shell.a,
+                i.shell.level,
+                i.mean_edge,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.compliance,
+                1.0 - i.compliance,
+                i.image
+            );
+        }
+    }
     s
 }
 
@@ -392,5 +570,14 @@ mod tests {
         let e = |a: Real| 5.0 * a.powf(-2.0);
         assert!((order(4.0, e(4.0), 8.0, e(8.0)).unwrap() - 2.0).abs() < 1e-12);
         assert!(order(4.0, -0.1, 8.0, 0.01).is_none());
+    }
+
+    #[test]
+    fn the_drop_mobility_is_the_equal_viscosity_one_at_ratio_one() {
+        use crate::app::moment_radii::drop_mobility_l2;
+        assert!((drop_mobility_l2(1.0) - 4.0 / 35.0).abs() < 1e-15);
+        // A rigid interior stops the interface; an inviscid one (a bubble) moves it at 10/48.
+        assert!(drop_mobility_l2(1e9) < 1e-8);
+        assert!((drop_mobility_l2(0.0) - 10.0 / 48.0).abs() < 1e-15);
     }
 }

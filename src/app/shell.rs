@@ -42,6 +42,8 @@ pub(crate) struct Shell {
     pub total_area: Real,
     /// Mean edge of the mesh (lattice units).
     pub mean_edge: Real,
+    /// The box position of the icosphere's centre.
+    centre: Vector3<Real>,
     l: usize,
     window: Window,
     grid: Grid,
@@ -79,12 +81,18 @@ impl Shell {
             areas,
             total_area,
             mean_edge,
+            centre,
             l,
             grid: window.grid(),
             window,
             local,
             u_box: [vec![0.0; n], vec![0.0; n], vec![0.0; n]],
         })
+    }
+
+    /// The markers' positions in the box.
+    pub fn markers(&self) -> Vec<Vector3<Real>> {
+        self.mesh.vertices.iter().map(|v| v + self.centre).collect()
     }
 
     /// Spreads `forces` (one per marker) with kernel `K` and adds them to the lattice's force
