@@ -2,7 +2,7 @@
 //! slowly): the capsule's marker shell, held in a periodic box, loaded with the normal part
 //! 5μ(n·E·n)n of the strain traction (a pure l = 2 normal load, as an elastic membrane's
 //! restoring traction mostly is). A continuum shell with the same fluid inside and out moves
-//! its shape at u·n = (4/35)·σ a/μ · Y under σ Y n (`app::moment_radii::normal_mobility`); the
+//! its shape at u·n = (4/35)·σ a/μ · Y under σ Y n (`app::moment_radii::drop_mobility_l2` at viscosity ratio 1); the
 //! compliance r is the lattice's over that, 1 for the continuum (`app::normal_mobility` gives
 //! the method).
 //!
@@ -151,7 +151,9 @@ fn normal_mobility_full() {
         let at = |a: f64| {
             r.ratio_convergence
                 .iter()
-                .find(|i| i.shell.a == a && i.shell.viscosity_ratio == lambda)
+                .find(|i| {
+                    i.load == Load::Normal && i.shell.a == a && i.shell.viscosity_ratio == lambda
+                })
                 .map(|i| i.compliance)
                 .unwrap()
         };

@@ -32,7 +32,7 @@ def mobility():
     with open(os.path.join(ROOT, "reports/normal_mobility/normal_mobility.json")) as f:
         d = json.load(f)
     return {(round(i["shell"]["a"], 3), i["shell"]["viscosity_ratio"]): i["compliance"]
-            for i in d["ratios"]}
+            for i in d["ratios"] if i["load"] == "Normal"}
 
 
 def spread(v):

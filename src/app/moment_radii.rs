@@ -102,7 +102,8 @@ pub struct Case {
     pub re: Real,
     /// Viscosity ratio λ = μ_inside/μ_outside, set on the lattice by the viscosity field of
     /// eqs. 2.9–2.10 about the markers as a capsule run sets it (1: no field, τ everywhere).
-    /// Only [`Load::Normal`] has a continuum reference at λ ≠ 1 ([`drop_mobility_l2`]).
+    /// Only the split loads have a continuum reference at λ ≠ 1 ([`drop_mobility_l2`],
+    /// [`drop_tangential_l2`]).
     #[serde(default = "unit_ratio", skip_serializing_if = "is_unit_ratio")]
     pub viscosity_ratio: Real,
 }
@@ -164,35 +165,36 @@ pub(crate) fn unit_traction(load: Load, n: &Vector3<Real>) -> Vector3<Real> {
     }
 }
 
-/// The normal mobility of a spherical shell of radius R with the same fluid inside and out
-/// under a normal traction σ Y_l n (Y_l a surface harmonic of degree l): u·n = m_l σ R/μ Y_l,
-/// m_l = 2l(l+1)/((2l−1)(2l+1)(2l+3)). Two checks of the formula: l = 1 is the
-/// Hadamard–Rybczynski drop of viscosity ratio 1 (U = F/(5πμR) with F = 4πR²σ/3), l = 2 the
-/// relaxation rate of a drop's shape mode at viscosity ratio 1, (l−1)(l+2) m_2 γ/(μR) =
-/// 16/35 γ/(μR) = 40(λ+1)/((2λ+3)(19λ+16)) at λ = 1 (Rallison 1980).
-pub(crate) fn normal_mobility(l: u32) -> Real {
-    let l = l as Real;
-    2.0 * l * (l + 1.0) / ((2.0 * l - 1.0) * (2.0 * l + 1.0) * (2.0 * l + 3.0))
-}
-
 /// The l = 2 normal mobility of a spherical interface with viscosity ratio λ = μ_in/μ_out
 /// and continuous tangential stress (a clean drop's interface, loaded only normally):
 /// u·n = m_2(λ) σ R/μ_out Y_2 under σ Y_2 n, m_2(λ) = 10(λ+1)/((2λ+3)(19λ+16)). It is
 /// Rallison's (1980) relaxation rate of a drop's l = 2 shape mode, 40(λ+1)/((2λ+3)(19λ+16))
-/// γ/(μR), divided by the mode's restoring traction (l−1)(l+2) γ/R² = 4γ/R²; at λ = 1 it is
-/// [`normal_mobility`]`(2)` = 4/35.
+/// γ/(μR), divided by the mode's restoring traction (l−1)(l+2) γ/R² = 4γ/R², and
+/// `reports/normal_mobility/lamb.py` derives it from Lamb's solution. At λ = 1 it is 4/35, the
+/// l = 2 member of the equal-viscosity shell's m_l = 2l(l+1)/((2l−1)(2l+1)(2l+3)), whose l = 1
+/// member 4/15 is the Hadamard–Rybczynski drop (U = F/(5πμR) with F = 4πR²σ/3).
 pub fn drop_mobility_l2(lambda: Real) -> Real {
     10.0 * (lambda + 1.0) / ((2.0 * lambda + 3.0) * (19.0 * lambda + 16.0))
 }
 
+/// The normal velocity u·n = t(λ) · a Y (per unit rate, Y = n·E₀·n) of a spherical interface
+/// with viscosity ratio λ under the tangential part 5μ(E₀·n − (n·E₀·n)n) of the strain
+/// traction: t(λ) = 15(3λ+2)/((2λ+3)(19λ+16)), 3/7 at λ = 1. With the normal part's
+/// 5 m_2(λ) it adds up to the whole strain load's 5/(2λ+3). From Lamb's l = 2 solution inside
+/// and out with continuous velocity and the traction's jump (`reports/normal_mobility/lamb.py`
+/// derives all three with sympy).
+pub fn drop_tangential_l2(lambda: Real) -> Real {
+    15.0 * (3.0 * lambda + 2.0) / ((2.0 * lambda + 3.0) * (19.0 * lambda + 16.0))
+}
+
 /// The share of the strain load's normal velocity u·n = rate · a Y (Y = n·E₀·n = 2 n_x n_y)
 /// that a continuum shell gives to each of its parts: 5 m_2 = 4/7 to the normal traction,
-/// the rest, 3/7, to the tangential one. At a viscosity ratio λ ≠ 1 the normal part's is
-/// 5 m_2(λ) ([`drop_mobility_l2`]); the tangential part has no reference there.
+/// the rest, 3/7, to the tangential one. At a viscosity ratio λ ≠ 1 they are 5 m_2(λ)
+/// ([`drop_mobility_l2`]) and t(λ) ([`drop_tangential_l2`]).
 pub(crate) fn normal_share(load: Load, lambda: Real) -> Real {
     match load {
         Load::Normal => 5.0 * drop_mobility_l2(lambda),
-        Load::Tangential => 1.0 - 5.0 * normal_mobility(2),
+        Load::Tangential => drop_tangential_l2(lambda),
         _ => 1.0,
     }
 }
@@ -257,9 +259,9 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let mut lat = Lattice::new(params).map_err(|e| e.to_string())?;
     let mu = viscosity_of_rate(1.0 / case.tau); // ρ = 1
     if case.viscosity_ratio != 1.0 {
-        if case.load != Load::Normal {
+        if !matches!(case.load, Load::Normal | Load::Tangential) {
             return Err(format!(
-                "viscosity ratio {}: only the normal load has a continuum reference there",
+                "viscosity ratio {}: only the split loads have a continuum reference there",
                 case.viscosity_ratio
             ));
         }

@@ -17,7 +17,7 @@
 //! the strain load 5μE₀·n split into its normal part 5μ(n·E₀·n)n and its tangential rest; the
 //! response is the projection α of the markers' normal velocities on Y = n·E₀·n = 2n_x n_y.
 //! A continuum shell of radius a with the same fluid inside and out gives α = (4/7)·rate·a to
-//! the normal part (mobility m_2 = 4/35, [`super::moment_radii::normal_mobility`]) and
+//! the normal part (mobility m_2 = 4/35, [`super::moment_radii::drop_mobility_l2`] at λ = 1) and
 //! (3/7)·rate·a to the tangential one, so the compliance r = α/(share·rate·a) is 1 for the
 //! continuum. The isolated shell's r∞ comes from the boxes 4a and 6a by r(L) = r∞ + c/L³.
 //!
@@ -306,14 +306,18 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
         }
     }
     for shell in ratio_ladder(full) {
-        result.ratio_convergence.push(get(shell, Load::Normal)?);
+        for &load in loads {
+            result.ratio_convergence.push(get(shell, load)?);
+        }
     }
     if full {
         for shell in capsule_shells() {
             result.capsules.push(get(shell, Load::Normal)?);
         }
         for shell in ratio_shells() {
-            result.ratios.push(get(shell, Load::Normal)?);
+            for load in [Load::Normal, Load::Tangential] {
+                result.ratios.push(get(shell, load)?);
+            }
         }
     }
     std::fs::write(&json, serde_json::to_string_pretty(&result).unwrap())
@@ -501,59 +505,66 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
             );
         }
     }
+    const RATIO_NOTE: &str = "Viscosity field of eqs. 2.9-2.10 about the markers (mu inside = V mu outside); the \
+        continuum reference is the clean interface's u.n per unit rate and a: 5 m_2(V) = 50(V+1)/((2V+3)(19V+16)) for \
+        the normal part, t(V) = 15(3V+2)/((2V+3)(19V+16)) for the tangential part (reports/normal_mobility/lamb.py).";
     if !r.ratio_convergence.is_empty() {
         let _ = writeln!(
             s,
-            "\n## Convergence ladder with a viscosity ratio (normal load, tau = 1.5 outside)\n\n\
-             Viscosity field of eqs. 2.9-2.10 about the markers (mu inside = V mu outside); the continuum reference is \
-             the clean interface's m_2(V) = 10(V+1)/((2V+3)(19V+16)).\n\n\
-             | V | a | level | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|"
+            "\n## Convergence ladder with a viscosity ratio (tau = 1.5 outside)\n\n{RATIO_NOTE}\n\n\
+             | load | V | a | level | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
         );
-        let mut prev: Option<&Isolated> = None;
-        for i in &r.ratio_convergence {
-            let p = prev
-                .filter(|p| p.shell.viscosity_ratio == i.shell.viscosity_ratio)
-                .and_then(|p| order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance))
-                .map_or("–".to_string(), |p| format!("{p:.2}"));
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
-                i.shell.viscosity_ratio,
-                i.shell.a,
-                i.shell.level,
-                i.boxes[0].compliance,
-                i.boxes[1].compliance,
-                i.compliance,
-                1.0 - i.compliance,
-                p,
-                i.image
-            );
-            prev = Some(i);
+        for load in [Load::Normal, Load::Tangential] {
+            let mut prev: Option<&Isolated> = None;
+            for i in r.ratio_convergence.iter().filter(|i| i.load == load) {
+                let p = prev
+                    .filter(|p| p.shell.viscosity_ratio == i.shell.viscosity_ratio)
+                    .and_then(|p| {
+                        order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance)
+                    })
+                    .map_or("–".to_string(), |p| format!("{p:.2}"));
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
+                    load.name(),
+                    i.shell.viscosity_ratio,
+                    i.shell.a,
+                    i.shell.level,
+                    i.boxes[0].compliance,
+                    i.boxes[1].compliance,
+                    i.compliance,
+                    1.0 - i.compliance,
+                    p,
+                    i.image
+                );
+                prev = Some(i);
+            }
         }
     }
     if !r.ratios.is_empty() {
         let _ = writeln!(
             s,
-            "\n## The Table 1 runs' shells at their tau = 2, with the viscosity ratio (normal load)\n\n\
-             Viscosity field of eqs. 2.9-2.10 about the markers (mu inside = V mu outside); the continuum reference is \
-             the clean interface's m_2(V) = 10(V+1)/((2V+3)(19V+16)).\n\n\
-             | V | m_2(V) | a (markers) | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
+            "\n## The Table 1 runs' shells at their tau = 2, with the viscosity ratio\n\n{RATIO_NOTE}\n\n\
+             | load | V | continuum u.n | a (markers) | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|---|"
         );
-        for i in &r.ratios {
-            let _ = writeln!(
-                s,
-                "| {} | {:.5} | {:.3} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {:.3} |",
-                i.shell.viscosity_ratio,
-                super::moment_radii::drop_mobility_l2(i.shell.viscosity_ratio),
-                i.shell.a,
-                i.shell.level,
-                i.mean_edge,
-                i.boxes[0].compliance,
-                i.boxes[1].compliance,
-                i.compliance,
-                1.0 - i.compliance,
-                i.image
-            );
+        for load in [Load::Normal, Load::Tangential] {
+            for i in r.ratios.iter().filter(|i| i.load == load) {
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {:.5} | {:.3} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {:.3} |",
+                    load.name(),
+                    i.shell.viscosity_ratio,
+                    super::moment_radii::normal_share(load, i.shell.viscosity_ratio),
+                    i.shell.a,
+                    i.shell.level,
+                    i.mean_edge,
+                    i.boxes[0].compliance,
+                    i.boxes[1].compliance,
+                    i.compliance,
+                    1.0 - i.compliance,
+                    i.image
+                );
+            }
         }
     }
     s
@@ -579,5 +590,15 @@ mod tests {
         // A rigid interior stops the interface; an inviscid one (a bubble) moves it at 10/48.
         assert!(drop_mobility_l2(1e9) < 1e-8);
         assert!((drop_mobility_l2(0.0) - 10.0 / 48.0).abs() < 1e-15);
+        // The two parts of the strain load add up to its 5/(2λ+3); 3/7 tangential at λ = 1.
+        use crate::app::moment_radii::drop_tangential_l2;
+        assert!((drop_tangential_l2(1.0) - 3.0 / 7.0).abs() < 1e-15);
+        for lambda in [0.0, 0.2, 1.0, 5.0, 100.0] {
+            let sum = 5.0 * drop_mobility_l2(lambda) + drop_tangential_l2(lambda);
+            assert!(
+                (sum - 5.0 / (2.0 * lambda + 3.0)).abs() < 1e-14,
+                "lambda {lambda}"
+            );
+        }
     }
 }
