@@ -584,6 +584,19 @@ mod tests {
     }
 
     #[test]
+    fn the_verdict_follows_the_measured_kinds() {
+        let holds = |ca, v, eta, eb| verdict(ca, v, eta, eb).0;
+        assert!(holds(0.05, 1.0, 0.0, 0.0) && holds(0.0125, 1.0, 0.0, 0.0));
+        assert!(holds(0.05, 0.2, 0.0, 0.0) && holds(0.05, 0.2, 10.0, 0.0));
+        assert!(!holds(0.05, 5.0, 0.0, 0.0), "V = 5");
+        assert!(!holds(0.05, 1.0, 5.0, 0.0), "membrane viscosity at V = 1");
+        assert!(!holds(0.05, 1.0, 0.0, 0.025), "bending");
+        assert!(!holds(0.2, 1.0, 0.0, 0.0), "Ca = 0.2");
+        assert!(!holds(0.05, 2.0, 0.0, 0.0), "an untested ratio");
+        assert!(verdict(0.05, 2.0, 0.0, 0.0).1.contains("untested"));
+    }
+
+    #[test]
     fn the_drop_mobility_is_the_equal_viscosity_one_at_ratio_one() {
         use crate::app::moment_radii::drop_mobility_l2;
         assert!((drop_mobility_l2(1.0) - 4.0 / 35.0).abs() < 1e-15);
