@@ -236,11 +236,12 @@ pub struct NormalMobility {
     pub convergence: Vec<Isolated>,
     /// The capsule runs' shells, normal load (full tier).
     pub capsules: Vec<Isolated>,
-    /// The convergence ladder's shells with a viscosity ratio ([`ratio_ladder`]), normal load.
+    /// The convergence ladder's shells with a viscosity ratio ([`ratio_ladder`]), normal and
+    /// (full tier) tangential load.
     #[serde(default)]
     pub ratio_convergence: Vec<Isolated>,
-    /// The Table 1 runs' shells at τ = 2 and V = 0.2, 1, 5, normal load (full tier;
-    /// [`ratio_shells`]).
+    /// The Table 1 runs' shells at τ = 2 and V = 0.2, 1, 5, normal and tangential load (full
+    /// tier; [`ratio_shells`]).
     #[serde(default)]
     pub ratios: Vec<Isolated>,
 }
@@ -362,7 +363,7 @@ pub fn verdict(ca: Real, v: Real, eta: Real, eb: Real) -> (bool, String) {
     let (tested, found) = if ca > 0.05 {
         (
             false,
-            "at Ca = 0.2 (Table 1's ensemble) the scaled k tau_r spreads as much as or more than the raw one              (V = 1, eta = 0: 1.5 % raw, 12.8 % scaled): the large deformation is not the linear mode",
+            "above Ca = 0.05 it was tested at Ca = 0.2 only (Table 1's ensemble), where the scaled k tau_r spreads as much as or more than the raw one              (V = 1, eta = 0: 1.5 % raw, 12.8 % scaled): the large deformation is not the linear mode",
         )
     } else if eb > 0.0 {
         (
