@@ -170,6 +170,22 @@ pub fn ratio_shells() -> Vec<ShellSpec> {
     v
 }
 
+/// The a = 5 Table 1 shell (markers at 4.508, 1280 triangles) at V = 1 and 5 and τ = 0.8, 1,
+/// 1.5, 2 outside (so 2.0, 3.0, 5.5, 8.0 inside at V = 5): how the held shell's mobility moves
+/// with the lattice viscosity, beside the V = 5 capsule's kτ at the same τ.
+pub fn tau_shells() -> Vec<ShellSpec> {
+    let cos = KernelKind::Cosine;
+    let a_m = crate::ibm::hydrodynamic::membrane_radius(5.0, cos.name(), "hydrodynamic")
+        .expect("the cosine kernel has a measured offset");
+    let mut v = Vec::new();
+    for lambda in [1.0, 5.0] {
+        for tau in [0.8, 1.0, 1.5, 2.0] {
+            v.push(ShellSpec::new(a_m, 3, cos).with_fluid(tau, lambda));
+        }
+    }
+    v
+}
+
 /// The two-box cases of a shell under `load`.
 pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
     [4.0, 6.0].map(|ratio| Case {
@@ -244,6 +260,10 @@ pub struct NormalMobility {
     /// tier; [`ratio_shells`]).
     #[serde(default)]
     pub ratios: Vec<Isolated>,
+    /// The a = 5 shell at V = 1, 5 and four τ, normal and tangential load (full tier;
+    /// [`tau_shells`]).
+    #[serde(default)]
+    pub taus: Vec<Isolated>,
 }
 
 /// Runs the ladders and writes `normal_mobility.json` and `.md` to `out`; results already in
@@ -261,6 +281,7 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
                 .chain(o.capsules)
                 .chain(o.ratio_convergence)
                 .chain(o.ratios)
+                .chain(o.taus)
                 .collect()
         })
         .unwrap_or_default();
@@ -269,6 +290,7 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
         capsules: Vec::new(),
         ratio_convergence: Vec::new(),
         ratios: Vec::new(),
+        taus: Vec::new(),
     };
     // Each shell once: the capsule shells repeat a = 4 of the convergence ladder.
     let mut get = |shell: ShellSpec, load: Load| -> Result<Isolated, String> {
@@ -318,6 +340,11 @@ pub fn report(out: &Path, full: bool, quiet: bool) -> Result<NormalMobility, Str
         for shell in ratio_shells() {
             for load in [Load::Normal, Load::Tangential] {
                 result.ratios.push(get(shell, load)?);
+            }
+        }
+        for shell in tau_shells() {
+            for load in [Load::Normal, Load::Tangential] {
+                result.taus.push(get(shell, load)?);
             }
         }
     }
@@ -564,6 +591,30 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
                     i.compliance,
                     1.0 - i.compliance,
                     i.image
+                );
+            }
+        }
+    }
+    if !r.taus.is_empty() {
+        let _ = writeln!(
+            s,
+            "\n## The a = 5 Table 1 shell at four tau (markers at 4.508, level 3)\n\n{RATIO_NOTE}\n\n\
+             | load | V | tau outside | tau inside | r (4a) | r (6a) | r_inf | 1 - r_inf |\n|---|---|---|---|---|---|---|---|"
+        );
+        for load in [Load::Normal, Load::Tangential] {
+            for i in r.taus.iter().filter(|i| i.load == load) {
+                let tau_in = i.shell.viscosity_ratio * (i.shell.tau - 0.5) + 0.5;
+                let _ = writeln!(
+                    s,
+                    "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} |",
+                    load.name(),
+                    i.shell.viscosity_ratio,
+                    i.shell.tau,
+                    tau_in,
+                    i.boxes[0].compliance,
+                    i.boxes[1].compliance,
+                    i.compliance,
+                    1.0 - i.compliance
                 );
             }
         }
