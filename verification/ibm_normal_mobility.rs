@@ -46,78 +46,52 @@ use capsule_lbm::app::moment_radii::Load;
 use capsule_lbm::app::normal_mobility::{self, isolated, order, ShellSpec};
 use std::path::Path;
 
-#[test]
-fn normal_mobility_quick() {
-    let shells = normal_mobility::convergence_ladder(false);
+/// Measures `shells` (two radii of one ladder) under the normal load and asserts claims 1–2
+/// (or 4) for them: r∞ < 1 at both, and the deficit 1 − r∞ falls at an observed order in
+/// 1.4–2.4 from the first radius to the second. Returns the order.
+fn deficit_falls_at_second_order(label: &str, shells: &[ShellSpec]) -> f64 {
     let rs: Vec<(f64, f64)> = shells
         .iter()
-        .map(|&s: &ShellSpec| {
+        .map(|&s| {
             let i = isolated(s, Load::Normal).unwrap_or_else(|e| panic!("{e}"));
             eprintln!(
-                "normal a = {} level {}: r(4a) {:.5}, r(6a) {:.5}, r_inf {:.5}",
+                "normal {label} a = {} level {}: r(4a) {:.5}, r(6a) {:.5}, r_inf {:.5}",
                 s.a, s.level, i.boxes[0].compliance, i.boxes[1].compliance, i.compliance
             );
             (s.a, i.compliance)
         })
         .collect();
-    // Claim 1 (measured 0.729, 0.916).
     for &(a, r) in &rs {
-        assert!(
-            r < 1.0,
-            "a = {a}: r_inf = {r:.5} is not below the continuum's 1"
-        );
+        assert!(r < 1.0, "{label}, a = {a}: r_inf = {r:.5} is not below 1");
     }
-    // Claim 2 (measured 1.70).
     let p = order(rs[0].0, 1.0 - rs[0].1, rs[1].0, 1.0 - rs[1].1).expect("both below 1");
-    eprintln!("observed order of 1 - r_inf from a = 4 to 8: {p:.3}");
+    eprintln!(
+        "{label}: observed order of 1 - r_inf from a = {} to {}: {p:.3}",
+        rs[0].0, rs[1].0
+    );
     assert!(
         (1.4..2.4).contains(&p),
-        "order {p:.3} of the normal mobility's deficit outside 1.4–2.4"
+        "{label}: order {p:.3} of the normal mobility's deficit outside 1.4–2.4"
     );
+    p
 }
 
-/// r∞ of each shell under the normal load, printed.
-fn compliances(shells: &[ShellSpec]) -> Vec<(f64, f64)> {
-    shells
-        .iter()
-        .map(|&s| {
-            let i = isolated(s, Load::Normal).unwrap_or_else(|e| panic!("{e}"));
-            eprintln!(
-                "normal V = {} a = {} level {}: r(4a) {:.5}, r(6a) {:.5}, r_inf {:.5}",
-                s.viscosity_ratio,
-                s.a,
-                s.level,
-                i.boxes[0].compliance,
-                i.boxes[1].compliance,
-                i.compliance
-            );
-            (s.a, i.compliance)
-        })
-        .collect()
+#[test]
+fn normal_mobility_quick() {
+    // Claims 1–2 (measured r_inf 0.729, 0.916; order 1.70).
+    deficit_falls_at_second_order("V = 1", &normal_mobility::convergence_ladder(false));
 }
 
 #[test]
 fn viscosity_field_shell_converges_to_the_drop_mobility() {
+    // Claim 4 (measured r_inf 0.720, 0.917 and order 1.76 at V = 0.2; 0.803, 0.939 and 1.70
+    // at V = 5).
     for lambda in [0.2, 5.0] {
         let shells: Vec<ShellSpec> = normal_mobility::ratio_ladder(false)
             .into_iter()
             .filter(|s| s.viscosity_ratio == lambda)
             .collect();
-        let rs = compliances(&shells);
-        // Claim 4 (measured r_inf 0.720, 0.917 at 0.2; 0.803, 0.939 at 5).
-        for &(a, r) in &rs {
-            assert!(
-                r < 1.0,
-                "V = {lambda}, a = {a}: r_inf = {r:.5} is not below 1"
-            );
-        }
-        // Measured orders 1.76 (0.2) and 1.70 (5).
-        let p = order(rs[0].0, 1.0 - rs[0].1, rs[1].0, 1.0 - rs[1].1).expect("both below 1");
-        eprintln!("V = {lambda}: observed order of 1 - r_inf from a = 4 to 8: {p:.3}");
-        assert!(
-            (1.4..2.4).contains(&p),
-            "V = {lambda}: order {p:.3} of the deficit against m_2(V) outside 1.4–2.4"
-        );
+        deficit_falls_at_second_order(&format!("V = {lambda}"), &shells);
     }
 }
 
@@ -126,30 +100,17 @@ fn viscosity_field_shell_converges_to_the_drop_mobility() {
 fn normal_mobility_full() {
     let out = out_dir("normal_mobility_full");
     let r = normal_mobility::report(&out, true, false).unwrap();
-    let normal: Vec<_> = r
-        .convergence
-        .iter()
-        .filter(|i| i.load == Load::Normal)
-        .collect();
-    let at = |a: f64| {
-        normal
-            .iter()
-            .find(|i| i.shell.a == a)
-            .map(|i| i.compliance)
-            .unwrap()
-    };
-    // Second-order Richardson through a = 8 and 12 (measured 0.998).
-    let (r8, r12) = (at(8.0), at(12.0));
-    let r_inf = (r12 * 144.0 - r8 * 64.0) / 80.0;
-    eprintln!("r_inf(8) {r8:.5}, r_inf(12) {r12:.5}: limit {r_inf:.4}");
-    assert!(
-        (r_inf - 1.0).abs() < 0.01,
-        "the normal mobility's limit {r_inf:.4} is not the continuum's 4/35 within 1 %"
-    );
-    // The same through the viscosity ratio's ladders (measured 0.9995 at 0.2, 0.9977 at 5).
-    for lambda in [0.2, 5.0] {
+    // Second-order Richardson of the normal load's r_inf through a = 8 and 12, against the
+    // continuum's 1 (measured 0.998 at V = 1 in `convergence`; 0.9995 at V = 0.2 and 0.9977 at
+    // V = 5 in `ratio_convergence`).
+    let ladders = [
+        (1.0, &r.convergence),
+        (0.2, &r.ratio_convergence),
+        (5.0, &r.ratio_convergence),
+    ];
+    for (lambda, ladder) in ladders {
         let at = |a: f64| {
-            r.ratio_convergence
+            ladder
                 .iter()
                 .find(|i| {
                     i.load == Load::Normal && i.shell.a == a && i.shell.viscosity_ratio == lambda
@@ -162,7 +123,7 @@ fn normal_mobility_full() {
         eprintln!("V = {lambda}: r_inf(8) {r8:.5}, r_inf(12) {r12:.5}: limit {r_inf:.4}");
         assert!(
             (r_inf - 1.0).abs() < 0.01,
-            "V = {lambda}: the limit {r_inf:.4} is not the drop's m_2(V) within 1 %"
+            "V = {lambda}: the limit {r_inf:.4} is not the continuum's m_2(V) within 1 %"
         );
     }
 }

@@ -29,6 +29,7 @@
 
 use super::hydrodynamic_radius::{level_for, KernelKind};
 use super::moment_radii::{extrapolate, measure, Case, Load, Measurement};
+use crate::lbm::{rate_of_viscosity, viscosity_of_rate};
 use crate::Real;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -472,6 +473,38 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
     Ok(scaled)
 }
 
+const LADDER_HEADER: &str = "| load | V | a | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|---|";
+
+/// The rows of a ladder table ([`LADDER_HEADER`]), by load, with the observed order of
+/// 1 − r∞ from the previous shell of the same load and viscosity ratio.
+fn ladder_rows(s: &mut String, ladder: &[Isolated]) {
+    for load in [Load::Normal, Load::Tangential] {
+        let mut prev: Option<&Isolated> = None;
+        for i in ladder.iter().filter(|i| i.load == load) {
+            let p = prev
+                .filter(|p| p.shell.viscosity_ratio == i.shell.viscosity_ratio)
+                .and_then(|p| order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance))
+                .map_or("–".to_string(), |p| format!("{p:.2}"));
+            let _ = writeln!(
+                s,
+                "| {} | {} | {} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
+                load.name(),
+                i.shell.viscosity_ratio,
+                i.shell.a,
+                i.shell.level,
+                i.mean_edge,
+                i.boxes[0].compliance,
+                i.boxes[1].compliance,
+                i.compliance,
+                1.0 - i.compliance,
+                p,
+                i.image
+            );
+            prev = Some(i);
+        }
+    }
+}
+
 fn markdown(r: &NormalMobility, full: bool) -> String {
     let mut s = String::new();
     let tier = if full { "full" } else { "quick" };
@@ -487,33 +520,8 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
          r = 1 for the continuum; r_inf from r(L) = r_inf + c/L^3.\n"
     );
     let _ = writeln!(s, "## Convergence ladder (mean edge <= 0.7)\n");
-    let _ = writeln!(
-        s,
-        "| load | a | level | mean edge | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
-    );
-    for load in [Load::Normal, Load::Tangential] {
-        let mut prev: Option<&Isolated> = None;
-        for i in r.convergence.iter().filter(|i| i.load == load) {
-            let p = prev
-                .and_then(|p| order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance))
-                .map_or("–".to_string(), |p| format!("{p:.2}"));
-            let _ = writeln!(
-                s,
-                "| {} | {} | {} | {:.3} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
-                load.name(),
-                i.shell.a,
-                i.shell.level,
-                i.mean_edge,
-                i.boxes[0].compliance,
-                i.boxes[1].compliance,
-                i.compliance,
-                1.0 - i.compliance,
-                p,
-                i.image
-            );
-            prev = Some(i);
-        }
-    }
+    let _ = writeln!(s, "{LADDER_HEADER}");
+    ladder_rows(&mut s, &r.convergence);
     if !r.capsules.is_empty() {
         let _ = writeln!(
             s,
@@ -539,35 +547,9 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
     if !r.ratio_convergence.is_empty() {
         let _ = writeln!(
             s,
-            "\n## Convergence ladder with a viscosity ratio (tau = 1.5 outside)\n\n{RATIO_NOTE}\n\n\
-             | load | V | a | level | r (4a) | r (6a) | r_inf | 1 - r_inf | order from the previous a | c/a^3 |\n|---|---|---|---|---|---|---|---|---|---|"
+            "\n## Convergence ladder with a viscosity ratio (tau = 1.5 outside)\n\n{RATIO_NOTE}\n\n{LADDER_HEADER}"
         );
-        for load in [Load::Normal, Load::Tangential] {
-            let mut prev: Option<&Isolated> = None;
-            for i in r.ratio_convergence.iter().filter(|i| i.load == load) {
-                let p = prev
-                    .filter(|p| p.shell.viscosity_ratio == i.shell.viscosity_ratio)
-                    .and_then(|p| {
-                        order(p.shell.a, 1.0 - p.compliance, i.shell.a, 1.0 - i.compliance)
-                    })
-                    .map_or("–".to_string(), |p| format!("{p:.2}"));
-                let _ = writeln!(
-                    s,
-                    "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} | {} | {:.3} |",
-                    load.name(),
-                    i.shell.viscosity_ratio,
-                    i.shell.a,
-                    i.shell.level,
-                    i.boxes[0].compliance,
-                    i.boxes[1].compliance,
-                    i.compliance,
-                    1.0 - i.compliance,
-                    p,
-                    i.image
-                );
-                prev = Some(i);
-            }
-        }
+        ladder_rows(&mut s, &r.ratio_convergence);
     }
     if !r.ratios.is_empty() {
         let _ = writeln!(
@@ -603,10 +585,11 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
         );
         for load in [Load::Normal, Load::Tangential] {
             for i in r.taus.iter().filter(|i| i.load == load) {
-                let tau_in = i.shell.viscosity_ratio * (i.shell.tau - 0.5) + 0.5;
+                let nu_in = i.shell.viscosity_ratio * viscosity_of_rate(1.0 / i.shell.tau);
+                let tau_in = 1.0 / rate_of_viscosity(nu_in);
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {} | {:.5} | {:.5} | {:.5} | {:.4} |",
+                    "| {} | {} | {} | {:.1} | {:.5} | {:.5} | {:.5} | {:.4} |",
                     load.name(),
                     i.shell.viscosity_ratio,
                     i.shell.tau,
