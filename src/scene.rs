@@ -171,6 +171,17 @@ pub struct NumericsSection {
     /// to the resolved scene only when not `none`.
     #[serde(skip_serializing_if = "is_none_str")]
     pub radius_correction: String,
+    /// The MRT's energy-flux and third-order rates s_q, s_m: `paper` (default, fixed at 1.2 and
+    /// 1.98 in every cell) or `follow` (per cell, holding Λ = (1/s_ν − ½)(1/s − ½) at the
+    /// outer fluid's value, so the viscosity field's cells (V ≠ 1) keep the outer Λ instead of
+    /// V times it; see `lbm::Rates::following` and the README). Identical to `paper` at V = 1
+    /// up to round-off. Written to the resolved scene only when not `paper`.
+    #[serde(skip_serializing_if = "is_paper_str")]
+    pub ghost_rates: String,
+}
+
+fn is_paper_str(v: &String) -> bool {
+    v == "paper"
 }
 
 fn is_default_precision(v: &str) -> bool {
@@ -216,6 +227,7 @@ impl Default for NumericsSection {
             precision: "f64".into(),
             stream: "in_place".into(),
             radius_correction: "none".into(),
+            ghost_rates: "paper".into(),
         }
     }
 }
@@ -313,9 +325,24 @@ pub struct Params {
     pub curvature_fit: CurvatureFit,
     /// `protocol.start`.
     pub start: StartStop,
+    /// `numerics.ghost_rates`.
+    pub ghost_rates: GhostRates,
     /// Which optional physics is on.
     pub models: Models,
 }
+
+/// `numerics.ghost_rates`: how the MRT's s_q and s_m are set.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum GhostRates {
+    /// The paper's fixed rates in every cell.
+    Paper,
+    /// Per cell, holding Λ_q and Λ_m at the outer fluid's values (`lbm::Rates::following`).
+    Follow,
+}
+
+/// `numerics.ghost_rates`.
+const GHOST_RATES: [(&str, GhostRates); 2] =
+    [("paper", GhostRates::Paper), ("follow", GhostRates::Follow)];
 
 /// A scene that cannot run, naming the field and the bound.
 #[derive(Debug, thiserror::Error, Clone, PartialEq)]
@@ -512,6 +539,7 @@ impl Scene {
         range("numerics.tau", n.tau, 0.5, 100.0, true)?;
         let forcing = choice("numerics.forcing", &n.forcing, &FORCINGS)?;
         let kernel = choice("numerics.kernel", &n.kernel, &KERNELS)?;
+        let ghost_rates = choice("numerics.ghost_rates", &n.ghost_rates, &GHOST_RATES)?;
         if !(0.0..=1.0).contains(&n.viscosity_rebuild) {
             return Err(SceneError::Field {
                 field: "numerics.viscosity_rebuild".into(),
@@ -610,6 +638,7 @@ impl Scene {
             kernel,
             curvature_fit,
             start: q.start,
+            ghost_rates,
             models: Models {
                 viscosity_field: p.v != 1.0,
                 membrane_viscosity,

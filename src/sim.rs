@@ -256,6 +256,9 @@ impl Simulation {
         let dims = Dims::new(units.nx, units.ny, units.nz);
         let mut lp = LatticeParams::new(dims, units.tau_outer, Boundary::shear(units.k, units.ny));
         lp.forcing = params.forcing;
+        if params.ghost_rates == crate::scene::GhostRates::Follow {
+            lp.rates = lp.rates.following(units.tau_outer);
+        }
         (lp.precision, lp.stream) = scene.numerics.lattice_storage();
         let mut lattice = Lattice::new(lp)?;
         // The fields the coupling fills, allocated here so that a refused allocation is an

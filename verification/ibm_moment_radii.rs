@@ -35,6 +35,7 @@ fn run(a: f64, l: usize, load: Load) -> Measurement {
         load,
         re: 1e-3,
         viscosity_ratio: 1.0,
+        follow_rates: false,
     };
     let m = measure(&c).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(

@@ -5,7 +5,7 @@
 //! empty or unicode strings).
 //!
 //! The base is `scenes/default.toml` with every other documented key added at a valid value,
-//! so each of the scene's 25 keys can be mutated. One mutation per case:
+//! so each of the scene's 26 keys can be mutated. One mutation per case:
 //!
 //! - a key's value replaced by one of a list of hostile literals or a random number: refused
 //!   naming that key, or accepted (then the value is in range: a valid scene round-trips
@@ -24,7 +24,7 @@ use proptest::test_runner::{Config, RngSeed, TestRunner};
 
 /// Every key of a scene with a valid value, in `scenes/default.toml`'s values where it has
 /// them. (table, key, value)
-const BASE: [(&str, &str, &str); 25] = [
+const BASE: [(&str, &str, &str); 26] = [
     ("capsule", "radius", "5.0"),
     ("capsule", "mesh_level", "3"),
     ("physics", "Ca", "0.05"),
@@ -45,6 +45,7 @@ const BASE: [(&str, &str, &str); 25] = [
     ("numerics", "precision", "\"f64\""),
     ("numerics", "stream", "\"in_place\""),
     ("numerics", "radius_correction", "\"hydrodynamic\""),
+    ("numerics", "ghost_rates", "\"paper\""),
     ("domain", "size_radii", "[10.0, 10.0, 8.0]"),
     ("output", "sample_every_kt", "0.01"),
     ("output", "checkpoint_every_kt", "1.0"),

@@ -52,6 +52,17 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         },
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
+    let rates = sim.lattice().params().rates;
+    if let Some([lq, lm]) = rates.follow {
+        println!(
+            "mrt ghost rates    s_q, s_m follow the local viscosity: Λ_q = {lq:.4}, Λ_m = {lm:.5} in every cell"
+        );
+    } else if models.viscosity_field {
+        println!(
+            "mrt ghost rates    the paper's fixed s_q = {}, s_m = {}: inside the capsule Λ is V times the outer (numerics.ghost_rates = \"follow\" holds it; reports/ghost_rates/)",
+            rates.s_q, rates.s_m
+        );
+    }
     if let Some(note) = long_shear_note(&scene, sim.params().kernel, u.edge) {
         println!("{note}");
     }

@@ -106,6 +106,15 @@ pub struct Case {
     /// [`drop_tangential_l2`]).
     #[serde(default = "unit_ratio", skip_serializing_if = "is_unit_ratio")]
     pub viscosity_ratio: Real,
+    /// The MRT's s_q, s_m follow the local viscosity (Λ held at the fluid's τ,
+    /// `Rates::following`) as a capsule run's `numerics.ghost_rates = "follow"`; false: the
+    /// paper's fixed rates.
+    #[serde(default, skip_serializing_if = "is_false")]
+    pub follow_rates: bool,
+}
+
+fn is_false(b: &bool) -> bool {
+    !*b
 }
 
 fn unit_ratio() -> Real {
@@ -255,7 +264,10 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
     let start = Instant::now();
     let l = case.l;
     let mut shell = Shell::new(case.mesh_level, case.a, l, [0.0; 3])?;
-    let params = LatticeParams::new(Dims::new(l, l, l), case.tau, Boundary::Periodic);
+    let mut params = LatticeParams::new(Dims::new(l, l, l), case.tau, Boundary::Periodic);
+    if case.follow_rates {
+        params.rates = params.rates.following(case.tau);
+    }
     let mut lat = Lattice::new(params).map_err(|e| e.to_string())?;
     let mu = viscosity_of_rate(1.0 / case.tau); // ρ = 1
     if case.viscosity_ratio != 1.0 {
@@ -407,6 +419,7 @@ pub fn ladder(full: bool) -> Vec<Case> {
                         load,
                         re: 1e-3,
                         viscosity_ratio: 1.0,
+                        follow_rates: false,
                     });
                 }
             }

@@ -63,6 +63,9 @@ pub struct ShellSpec {
     /// Viscosity ratio λ = μ_inside/μ_outside (the viscosity field about the markers).
     #[serde(default = "unit")]
     pub viscosity_ratio: Real,
+    /// s_q, s_m follow the local viscosity ([`Case::follow_rates`]).
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
+    pub follow_rates: bool,
 }
 
 fn cosine() -> KernelKind {
@@ -89,6 +92,7 @@ impl ShellSpec {
             kernel,
             tau: TAU,
             viscosity_ratio: 1.0,
+            follow_rates: false,
         }
     }
 
@@ -184,6 +188,13 @@ pub fn tau_shells() -> Vec<ShellSpec> {
             v.push(ShellSpec::new(a_m, 3, cos).with_fluid(tau, lambda));
         }
     }
+    // The same V = 5 shells with s_q, s_m following the viscosity field (`reports/ghost_rates/`).
+    for tau in [0.8, 1.0, 1.5, 2.0] {
+        v.push(ShellSpec {
+            follow_rates: true,
+            ..ShellSpec::new(a_m, 3, cos).with_fluid(tau, 5.0)
+        });
+    }
     v
 }
 
@@ -198,6 +209,7 @@ pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
         load,
         re: 1e-3,
         viscosity_ratio: shell.viscosity_ratio,
+        follow_rates: shell.follow_rates,
     })
 }
 

@@ -518,6 +518,9 @@ fn write_summary(
         "scene": sim.scene(),
         "lattice": sim.units(),
         "lattice_storage": {"precision": sim.lattice().params().precision.name(), "stream": sim.lattice().params().stream.name()},
+        // The MRT rates of the non-viscous moments (`follow`: [Λ_q, Λ_m] when s_q, s_m follow
+        // the local viscosity, `numerics.ghost_rates = "follow"`).
+        "mrt_rates": sim.lattice().params().rates,
         "final": {"kt": last.kt, "D_xy": last.d_xy, "theta": last.theta, "volume": last.volume, "area": last.area},
         "at_stop": {"kt": stop.kt, "D_xy": stop.d_xy, "theta": stop.theta},
         "max_D_xy": {"kt": max_d.kt, "D_xy": max_d.d_xy, "theta": max_d.theta},

@@ -24,6 +24,12 @@ pub struct Rates {
     pub(crate) s_pi: Real,
     /// the third-order m moments
     pub(crate) s_m: Real,
+    /// When set, [Λ_q, Λ_m]: s_q and s_m are chosen per cell so that the products
+    /// Λ_q = (1/s_ν − ½)(1/s_q − ½) and Λ_m = (1/s_ν − ½)(1/s_m − ½) keep these values at the
+    /// cell's own s_ν (a departure from the paper, which fixes s_q and s_m: see
+    /// [`Rates::following`]). `None` (default) is the paper's fixed rates.
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub(crate) follow: Option<[Real; 2]>,
 }
 
 impl Rates {
@@ -34,7 +40,34 @@ impl Rates {
         s_q: 1.2,
         s_pi: 1.4,
         s_m: 1.98,
+        follow: None,
     };
+
+    /// These rates with s_q and s_m following the local viscous rate: Λ_q and Λ_m are fixed at
+    /// their values for relaxation time `tau` (the outer fluid's), so a cell at `tau` collides
+    /// with exactly these s_q, s_m and a cell of the viscosity field (eqs. 2.9–2.10) with the
+    /// same Λ. With fixed s_q, s_m a cell at τ_in = V(τ − ½) + ½ has Λ V times the outer one
+    /// (fivefold at V = 5); the Λ combinations set the scheme's viscosity-dependent errors
+    /// (the slip of bounce-back, `analytic::poiseuille_slip_claimed`; Ginzburg's TRT analysis).
+    pub fn following(self, tau: Real) -> Rates {
+        let t = tau - 0.5;
+        Rates {
+            follow: Some([t * (1.0 / self.s_q - 0.5), t * (1.0 / self.s_m - 0.5)]),
+            ..self
+        }
+    }
+
+    /// s_q and s_m of a cell with viscous rate `s_nu` (the fixed ones unless `follow`).
+    #[cfg(test)]
+    pub(crate) fn ghost(&self, s_nu: Real) -> (Real, Real) {
+        match self.follow {
+            None => (self.s_q, self.s_m),
+            Some([lq, lm]) => {
+                let t = 1.0 / s_nu - 0.5;
+                (1.0 / (lq / t + 0.5), 1.0 / (lm / t + 0.5))
+            }
+        }
+    }
 
     /// The rates that make MRT collapse to BGK with relaxation rate `s` (all equal).
     #[cfg(test)]
@@ -45,6 +78,7 @@ impl Rates {
             s_q: s,
             s_pi: s,
             s_m: s,
+            follow: None,
         }
     }
 }
@@ -173,7 +207,15 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s
     let pyz_eq = jpy * jpz * inv_rho;
     let pxz_eq = jpx * jpz * inv_rho;
 
-    let (s_e, s_eps, s_q, s_pi, s_m) = (s(r.s_e), s(r.s_eps), s(r.s_q), s(r.s_pi), s(r.s_m));
+    let (s_e, s_eps, s_pi) = (s(r.s_e), s(r.s_eps), s(r.s_pi));
+    let (s_q, s_m) = match r.follow {
+        None => (s(r.s_q), s(r.s_m)),
+        Some([lq, lm]) => {
+            // Λ = (1/s_ν − ½)(1/s − ½) held fixed: s = 1/(Λ/(1/s_ν − ½) + ½).
+            let t = (s_nu.recip() - half).recip();
+            ((s(lq) * t + half).recip(), (s(lm) * t + half).recip())
+        }
+    };
     let mut de = -(s_e * (e - e_eq));
     let mut deps = -(s_eps * (eps - eps_eq));
     let mut dqx = -(s_q * (qx - q2 * jpx));
@@ -310,9 +352,10 @@ fn collide_naive(f: &mut [Real; Q], force: [Real; 3], s_nu: Real, r: &Rates, for
         m[7] + 0.5 * force[2],
     ];
     let meq = d3q19::equilibrium_moments(rho, jp);
+    let (s_q, s_m) = r.ghost(s_nu);
     let rates = [
-        0.0, r.s_e, r.s_eps, 0.0, r.s_q, 0.0, r.s_q, 0.0, r.s_q, s_nu, r.s_pi, s_nu, r.s_pi, s_nu,
-        s_nu, s_nu, r.s_m, r.s_m, r.s_m,
+        0.0, r.s_e, r.s_eps, 0.0, s_q, 0.0, s_q, 0.0, s_q, s_nu, r.s_pi, s_nu, r.s_pi, s_nu, s_nu,
+        s_nu, s_m, s_m, s_m,
     ];
     let mut src = [0.0; Q];
     if forcing == Forcing::Guo {
@@ -386,6 +429,33 @@ mod tests {
                     a[i],
                     b[i]
                 );
+            }
+        }
+    }
+
+    #[test]
+    fn following_rates_keep_lambda_and_equal_the_fixed_ones_at_the_outer_tau() {
+        let tau = 2.0;
+        let r = Rates::PAPER.following(tau);
+        // At the outer τ the rates are the paper's (to round-off in 1/(1/x)).
+        let (q, m) = r.ghost(1.0 / tau);
+        assert!((q - Rates::PAPER.s_q).abs() < 1e-14 && (m - Rates::PAPER.s_m).abs() < 1e-14);
+        // At τ_in = 8 (V = 5) Λ is unchanged, s_q rises towards 2.
+        let s_in = 1.0 / 8.0;
+        let (q, m) = r.ghost(s_in);
+        let lambda = |s: Real| (1.0 / s_in - 0.5) * (1.0 / s - 0.5);
+        assert!((lambda(q) - 1.5 * (1.0 / 1.2 - 0.5)).abs() < 1e-14);
+        assert!((lambda(m) - 1.5 * (1.0 / 1.98 - 0.5)).abs() < 1e-14);
+        assert!(q > 1.7 && q < 2.0, "{q}");
+        // The fast kernel with following rates is the matrix kernel with those rates.
+        for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
+            let f0 = random_cell(5);
+            let force = [1e-3, -2e-3, 5e-4];
+            let (mut a, mut b) = (f0, f0);
+            collide_cell(&mut a, force, s_in, &r, forcing);
+            collide_naive(&mut b, force, s_in, &r, forcing);
+            for i in 0..Q {
+                assert!((a[i] - b[i]).abs() < 1e-15, "{forcing:?} f{i}");
             }
         }
     }

@@ -245,7 +245,17 @@ impl LatticeParams {
             s_q,
             s_pi,
             s_m,
+            follow,
         } = self.rates;
+        // Following rates: Λ > 0 keeps every cell's s_q, s_m inside (0, 2).
+        for (name, l) in follow
+            .iter()
+            .flat_map(|[q, m]| [("lambda_q", *q), ("lambda_m", *m)])
+        {
+            if !(l.is_finite() && l > 0.0) {
+                return Err(param_err(name, l, "the ghost rates' Λ must be positive"));
+            }
+        }
         for (name, s) in [
             ("s_e", s_e),
             ("s_eps", s_eps),
