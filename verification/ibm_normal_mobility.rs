@@ -34,6 +34,14 @@
 //!    would not be 1 and the order would fall out of the band (against λ = 1's m_2 the λ = 5
 //!    shell's r would be 0.34). About 10 s.
 //!
+//! 5. The MRT's ghost rates are a discretisation error, not a different fluid: with s_q and s_m
+//!    following the viscosity field (`numerics.ghost_rates = "follow"`, Λ inside = Λ outside
+//!    instead of V times it; `reports/ghost_rates/`) the λ = 5 shells of claim 4 converge to
+//!    the same m_2(5) at second order (measured r∞ 0.771, 0.926; order 1.63; asserted in the
+//!    band of claim 2), and their gap to the paper's fixed rates, 0.0316 at a = 4 and 0.0132 at
+//!    a = 8, falls at order 1.26 (asserted > 1: a consistent scheme's error, vanishing with a).
+//!    About 13 s (the paper-rate shells are measured again).
+//!
 //! Full tier (`#[ignore]`, about 10 minutes of one core): `capsule report normal_mobility
 //! --tier full` (normal and tangential parts at a = 4, 5, 6, 8, 12; the capsule runs' shells).
 //! The continuum limit is the analytic m_2 = 4/35: r∞ extrapolated at second order through
@@ -93,6 +101,42 @@ fn viscosity_field_shell_converges_to_the_drop_mobility() {
             .collect();
         deficit_falls_at_second_order(&format!("V = {lambda}"), &shells);
     }
+}
+
+#[test]
+fn following_ghost_rates_converge_to_the_same_drop_mobility() {
+    // Claim 5 (measured: r_inf 0.771, 0.926, order 1.63; gaps 0.0316, 0.0132, order 1.26).
+    let paper: Vec<ShellSpec> = normal_mobility::ratio_ladder(false)
+        .into_iter()
+        .filter(|s| s.viscosity_ratio == 5.0)
+        .collect();
+    let follow: Vec<ShellSpec> = paper
+        .iter()
+        .map(|&s| ShellSpec {
+            follow_rates: true,
+            ..s
+        })
+        .collect();
+    deficit_falls_at_second_order("V = 5, following rates", &follow);
+    let r = |s: ShellSpec| {
+        isolated(s, Load::Normal)
+            .unwrap_or_else(|e| panic!("{e}"))
+            .compliance
+    };
+    let gap: Vec<(f64, f64)> = paper
+        .iter()
+        .zip(&follow)
+        .map(|(&p, &f)| (p.a, r(p) - r(f)))
+        .collect();
+    for &(a, g) in &gap {
+        eprintln!("V = 5, a = {a}: r_inf paper - follow = {g:.5}");
+    }
+    let p = order(gap[0].0, gap[0].1.abs(), gap[1].0, gap[1].1.abs()).expect("non-zero gaps");
+    eprintln!("order of the ghost-rate gap from a = 4 to 8: {p:.3}");
+    assert!(
+        p > 1.0,
+        "the gap between the paper's and the following ghost rates falls at order {p:.3} < 1"
+    );
 }
 
 #[test]

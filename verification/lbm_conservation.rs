@@ -35,6 +35,28 @@ pub fn random_box_stored(
     precision: Precision,
     stream: StreamPattern,
 ) -> Lattice {
+    random_box_rates(
+        dims,
+        forcing,
+        field,
+        boundary,
+        seed,
+        (precision, stream),
+        false,
+    )
+}
+
+/// [`random_box_stored`] with the MRT's s_q, s_m following the viscosity field (`follow`,
+/// `Rates::following` at the box's τ) or fixed.
+pub fn random_box_rates(
+    dims: Dims,
+    forcing: Forcing,
+    field: bool,
+    boundary: Boundary,
+    seed: u64,
+    (precision, stream): (Precision, StreamPattern),
+    follow: bool,
+) -> Lattice {
     let mut s = seed.wrapping_mul(0x9E3779B97F4A7C15) | 1;
     let mut rnd = move || {
         s ^= s << 13;
@@ -43,6 +65,9 @@ pub fn random_box_stored(
         (s >> 11) as f64 / (1u64 << 53) as f64 - 0.5
     };
     let mut p = LatticeParams::new(dims, 0.7, boundary);
+    if follow {
+        p.rates = p.rates.following(0.7);
+    }
     p.forcing = forcing;
     p.precision = precision;
     p.stream = stream;

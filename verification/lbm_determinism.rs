@@ -3,11 +3,12 @@
 //! f32 storage) give bitwise the same logical state as the plain reference step (one cell at a
 //! time with the scalar kernel, through the same storage), after every step (so on both
 //! parities of the in-place pattern), for both forcing schemes, with and without the force and
-//! viscosity fields, with moving walls and periodic y. (2) One and two threads give bitwise
+//! viscosity fields (the field also with the MRT's ghost rates following it), with moving
+//! walls and periodic y. (2) One and two threads give bitwise
 //! identical results. (3) The in-place and two-array patterns give the same bits. All are
 //! exact statements: the tolerance is zero.
 
-use crate::lbm_conservation::random_box_stored;
+use crate::lbm_conservation::{random_box_rates, random_box_stored};
 use capsule_lbm::lbm::{Boundary, Dims, Forcing, Lattice, Precision, StreamPattern};
 
 const STORAGES: [(Precision, StreamPattern); 4] = [
@@ -51,10 +52,19 @@ fn fast_sweep_equals_reference_step_at(dims: Dims) {
     for (precision, stream) in STORAGES {
         for boundary in [Boundary::shear(0.003, dims.ny), Boundary::Periodic] {
             for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
-                for (force, field) in [(false, false), (true, false), (false, true), (true, true)] {
+                // With the viscosity field also with the ghost rates following it.
+                let variants = [
+                    (false, false, false),
+                    (true, false, false),
+                    (false, true, false),
+                    (true, true, false),
+                    (true, true, true),
+                ];
+                for (force, field, follow) in variants {
                     let make = || {
+                        let storage = (precision, stream);
                         let mut l =
-                            random_box_stored(dims, forcing, field, boundary, 5, precision, stream);
+                            random_box_rates(dims, forcing, field, boundary, 5, storage, follow);
                         if !force {
                             l.clear_force();
                         }
@@ -63,7 +73,8 @@ fn fast_sweep_equals_reference_step_at(dims: Dims) {
                     assert!(
                         sweep_matches_reference(make),
                         "{dims:?} {precision:?} {stream:?} {boundary:?} {forcing:?} \
-                         force={force} field={field}: sweep differs from the reference"
+                         force={force} field={field} follow={follow}: sweep differs from the \
+                         reference"
                     );
                 }
             }

@@ -593,7 +593,9 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
         let _ = writeln!(
             s,
             "\n## The a = 5 Table 1 shell at four tau (markers at 4.508, level 3)\n\n{RATIO_NOTE}\n\n\
-             | load | V | tau outside | tau inside | r (4a) | r (6a) | r_inf | 1 - r_inf |\n|---|---|---|---|---|---|---|---|"
+             MRT ghost rates: `paper` (fixed s_q = 1.2, s_m = 1.98) or `follow` (s_q, s_m per \
+             cell holding the outer Lambda, `numerics.ghost_rates = \"follow\"`; `reports/ghost_rates/`).\n\n\
+             | load | V | tau outside | tau inside | ghost rates | r (4a) | r (6a) | r_inf | 1 - r_inf |\n|---|---|---|---|---|---|---|---|---|"
         );
         for load in [Load::Normal, Load::Tangential] {
             for i in r.taus.iter().filter(|i| i.load == load) {
@@ -601,11 +603,16 @@ fn markdown(r: &NormalMobility, full: bool) -> String {
                 let tau_in = 1.0 / rate_of_viscosity(nu_in);
                 let _ = writeln!(
                     s,
-                    "| {} | {} | {} | {:.1} | {:.5} | {:.5} | {:.5} | {:.4} |",
+                    "| {} | {} | {} | {:.1} | {} | {:.5} | {:.5} | {:.5} | {:.4} |",
                     load.name(),
                     i.shell.viscosity_ratio,
                     i.shell.tau,
                     tau_in,
+                    if i.shell.follow_rates {
+                        "follow"
+                    } else {
+                        "paper"
+                    },
                     i.boxes[0].compliance,
                     i.boxes[1].compliance,
                     i.compliance,

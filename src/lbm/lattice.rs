@@ -621,7 +621,9 @@ impl Lattice {
                         .as_ref()
                         .map_or([0.0; 3], |fo| [fo[0][c], fo[1][c], fo[2][c]]);
                     let s = self.s_nu_field.as_ref().map_or(self.s_nu, |v| v[c]);
-                    mrt::collide_cell(&mut f, force, s, &self.params.rates, self.params.forcing);
+                    let field = self.s_nu_field.is_some();
+                    let (rates, forcing) = (&self.params.rates, self.params.forcing);
+                    mrt::collide_cell_in(&mut f, force, s, field, rates, forcing);
                     for i in 0..Q {
                         next[self.idx(i, c)] = f[i];
                     }

@@ -57,18 +57,6 @@ impl Rates {
         }
     }
 
-    /// s_q and s_m of a cell with viscous rate `s_nu` (the fixed ones unless `follow`).
-    #[cfg(test)]
-    pub(crate) fn ghost(&self, s_nu: Real) -> (Real, Real) {
-        match self.follow {
-            None => (self.s_q, self.s_m),
-            Some([lq, lm]) => {
-                let t = 1.0 / s_nu - 0.5;
-                (1.0 / (lq / t + 0.5), 1.0 / (lm / t + 0.5))
-            }
-        }
-    }
-
     /// The rates that make MRT collapse to BGK with relaxation rate `s` (all equal).
     #[cfg(test)]
     pub(crate) fn bgk(s: Real) -> Rates {
@@ -80,6 +68,25 @@ impl Rates {
             s_m: s,
             follow: None,
         }
+    }
+}
+
+/// s_q and s_m of a cell with viscous rate `s_nu`: the fixed ones, or, with `follow` in a
+/// cell of the viscosity field (`field`), the rates that hold Λ = (1/s_ν − ½)(1/s − ½), i.e.
+/// s = 1/(Λ/(1/s_ν − ½) + ½). Without a field every cell is at the outer τ, where following
+/// rates equal the fixed ones, so the fixed ones are used (same bits as the paper's scheme).
+#[inline(always)]
+pub(crate) fn ghost_rates<T: Lane>(r: &Rates, s_nu: T, field: bool) -> [T; 2] {
+    match r.follow {
+        Some([lq, lm]) if field => {
+            let half = T::splat(0.5);
+            let inv = (s_nu.recip() - half).recip();
+            [
+                (T::splat(lq) * inv + half).recip(),
+                (T::splat(lm) * inv + half).recip(),
+            ]
+        }
+        _ => [T::splat(r.s_q), T::splat(r.s_m)],
     }
 }
 
@@ -142,7 +149,13 @@ pub(crate) fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
 /// holds the two together.
 #[inline(always)]
 #[allow(non_snake_case)]
-pub(crate) fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s_nu: T, r: &Rates) {
+pub(crate) fn collide<T: Lane, const GUO: bool>(
+    f: &mut [T; Q],
+    force: [T; 3],
+    s_nu: T,
+    [s_q, s_m]: [T; 2],
+    r: &Rates,
+) {
     let s = T::splat;
     // Partial sums shared by several moments.
     let sx = f[1] + f[2];
@@ -208,14 +221,6 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s
     let pxz_eq = jpx * jpz * inv_rho;
 
     let (s_e, s_eps, s_pi) = (s(r.s_e), s(r.s_eps), s(r.s_pi));
-    let (s_q, s_m) = match r.follow {
-        None => (s(r.s_q), s(r.s_m)),
-        Some([lq, lm]) => {
-            // Λ = (1/s_ν − ½)(1/s − ½) held fixed: s = 1/(Λ/(1/s_ν − ½) + ½).
-            let t = (s_nu.recip() - half).recip();
-            ((s(lq) * t + half).recip(), (s(lm) * t + half).recip())
-        }
-    };
     let mut de = -(s_e * (e - e_eq));
     let mut deps = -(s_eps * (eps - eps_eq));
     let mut dqx = -(s_q * (qx - q2 * jpx));
@@ -325,7 +330,9 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(f: &mut [T; Q], force: [T; 3], s
     f[18] = f[18] + (d_yz + dpyz - (yr + zr));
 }
 
-/// The pure per-cell kernel: collides one cell with the chosen forcing scheme.
+#[cfg(test)]
+/// The pure per-cell kernel: collides one cell of the viscosity field (following ghost rates
+/// apply, [`ghost_rates`]) with the chosen forcing scheme.
 pub(crate) fn collide_cell(
     f: &mut [Real; Q],
     force: [Real; 3],
@@ -333,9 +340,22 @@ pub(crate) fn collide_cell(
     rates: &Rates,
     forcing: Forcing,
 ) {
+    collide_cell_in(f, force, s_nu, true, rates, forcing)
+}
+
+/// [`collide_cell`] in a lattice with (`field`) or without a viscosity field.
+pub(crate) fn collide_cell_in(
+    f: &mut [Real; Q],
+    force: [Real; 3],
+    s_nu: Real,
+    field: bool,
+    rates: &Rates,
+    forcing: Forcing,
+) {
+    let ghost = ghost_rates(rates, s_nu, field);
     match forcing {
-        Forcing::LallemandLuo => collide::<Real, false>(f, force, s_nu, rates),
-        Forcing::Guo => collide::<Real, true>(f, force, s_nu, rates),
+        Forcing::LallemandLuo => collide::<Real, false>(f, force, s_nu, ghost, rates),
+        Forcing::Guo => collide::<Real, true>(f, force, s_nu, ghost, rates),
     }
 }
 
@@ -352,7 +372,7 @@ fn collide_naive(f: &mut [Real; Q], force: [Real; 3], s_nu: Real, r: &Rates, for
         m[7] + 0.5 * force[2],
     ];
     let meq = d3q19::equilibrium_moments(rho, jp);
-    let (s_q, s_m) = r.ghost(s_nu);
+    let [s_q, s_m] = ghost_rates(r, s_nu, true);
     let rates = [
         0.0, r.s_e, r.s_eps, 0.0, s_q, 0.0, s_q, 0.0, s_q, s_nu, r.s_pi, s_nu, r.s_pi, s_nu, s_nu,
         s_nu, s_m, s_m, s_m,
@@ -438,11 +458,16 @@ mod tests {
         let tau = 2.0;
         let r = Rates::PAPER.following(tau);
         // At the outer τ the rates are the paper's (to round-off in 1/(1/x)).
-        let (q, m) = r.ghost(1.0 / tau);
+        let [q, m] = ghost_rates(&r, 1.0 / tau, true);
         assert!((q - Rates::PAPER.s_q).abs() < 1e-14 && (m - Rates::PAPER.s_m).abs() < 1e-14);
         // At τ_in = 8 (V = 5) Λ is unchanged, s_q rises towards 2.
         let s_in = 1.0 / 8.0;
-        let (q, m) = r.ghost(s_in);
+        let [q, m] = ghost_rates(&r, s_in, true);
+        assert_eq!(
+            ghost_rates(&r, s_in, false),
+            [1.2, 1.98],
+            "no field: the fixed rates"
+        );
         let lambda = |s: Real| (1.0 / s_in - 0.5) * (1.0 / s - 0.5);
         assert!((lambda(q) - 1.5 * (1.0 / 1.2 - 0.5)).abs() < 1e-14);
         assert!((lambda(m) - 1.5 * (1.0 / 1.98 - 0.5)).abs() < 1e-14);

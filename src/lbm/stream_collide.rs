@@ -29,7 +29,7 @@
 
 use super::d3q19::{OPP, Q, W};
 use super::lanes::{Lane, Lanes};
-use super::mrt::{collide, Forcing, Rates};
+use super::mrt::{collide, ghost_rates, Forcing, Rates};
 use super::params::LatticeParams;
 use super::rows::RowSources;
 use super::storage::{Stored, LANES};
@@ -185,7 +185,7 @@ macro_rules! storage_passes {
                             };
                             let s = if field_on { field[c] } else { s_nu };
                             scalar_cell::<T, GUO>(
-                                src, dst, &read, &write, &rs.corr, force, s, &rates,
+                                src, dst, &read, &write, &rs.corr, force, s, field_on, &rates,
                             );
                         }
                         return;
@@ -237,6 +237,7 @@ fn scalar_cell<T: Stored, const GUO: bool>(
     corr: &[Real; Q],
     force: [Real; 3],
     s: Real,
+    field: bool,
     rates: &Rates,
 ) {
     let mut f: [Real; Q] = std::array::from_fn(|i| {
@@ -244,7 +245,7 @@ fn scalar_cell<T: Stored, const GUO: bool>(
         // belong to this cell only (module docs).
         T::load(unsafe { *src.0.add(read[i]) }, W[i]) + corr[i]
     });
-    collide::<Real, GUO>(&mut f, force, s, rates);
+    collide::<Real, GUO>(&mut f, force, s, ghost_rates(rates, s, field), rates);
     for (j, v) in f.iter().enumerate() {
         // SAFETY: as for the reads: in bounds, and this cell's slot.
         unsafe { *dst.0.add(write[j]) = T::store(*v, W[j]) };
@@ -469,7 +470,7 @@ fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const
     } else {
         V::splat(k.s_nu)
     };
-    collide::<V, GUO>(&mut f, force, s, k.rates);
+    collide::<V, GUO>(&mut f, force, s, ghost_rates(k.rates, s, FIELD), k.rates);
     for (j, v) in f.iter().enumerate() {
         let q = p.dst[j].wrapping_add(x);
         let wrap = edge.wraps(p.dst_shift(j), nx, width);
