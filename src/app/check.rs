@@ -53,7 +53,9 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
     let rates = sim.lattice().params().rates;
-    if let Some([lq, lm]) = rates.follow {
+    if rates.follow.is_some() && !models.viscosity_field {
+        println!("mrt ghost rates    `follow`, at V = 1 the fixed s_q = {}, s_m = {} (no viscosity field)", rates.s_q, rates.s_m);
+    } else if let Some([lq, lm]) = rates.follow {
         println!(
             "mrt ghost rates    s_q, s_m follow the local viscosity: Λ_q = {lq:.4}, Λ_m = {lm:.5} in every cell"
         );

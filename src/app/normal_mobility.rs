@@ -461,8 +461,12 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
         .ok_or_else(|| format!("numerics.kernel `{}` has no shell measurement", n.kernel))?;
     let a_m = crate::ibm::hydrodynamic::membrane_radius(c.radius, &n.kernel, &n.radius_correction)
         .ok_or_else(|| format!("numerics.radius_correction `{}`", n.radius_correction))?;
+    // The shell with the run's ghost rates (validated scene: `follow` or the paper's).
     let shell = isolated(
-        ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v),
+        ShellSpec {
+            follow_rates: n.ghost_rates == "follow",
+            ..ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v)
+        },
         Load::Normal,
     )?;
     let factor = shell.compliance * c.radius / a_m;
