@@ -178,6 +178,13 @@ pub struct NumericsSection {
     /// up to round-off. Written to the resolved scene only when not `paper`.
     #[serde(skip_serializing_if = "is_paper_str")]
     pub ghost_rates: String,
+    /// With `ghost_rates = "follow"`: the relaxation time whose Λ (of the paper's s_q, s_m) is
+    /// held in every cell; default `tau` (the outer fluid keeps the paper's rates). Another
+    /// value makes Λ a knob of its own, the outer rates included (`reports/ghost_rates/`:
+    /// at V = 5 the answers depend on Λ more than on τ). Range (0.5, 100]. Written to the
+    /// resolved scene only when set.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub ghost_rates_tau: Option<Real>,
 }
 
 fn is_paper_str(v: &String) -> bool {
@@ -228,6 +235,7 @@ impl Default for NumericsSection {
             stream: "in_place".into(),
             radius_correction: "none".into(),
             ghost_rates: "paper".into(),
+            ghost_rates_tau: None,
         }
     }
 }
@@ -540,6 +548,16 @@ impl Scene {
         let forcing = choice("numerics.forcing", &n.forcing, &FORCINGS)?;
         let kernel = choice("numerics.kernel", &n.kernel, &KERNELS)?;
         let ghost_rates = choice("numerics.ghost_rates", &n.ghost_rates, &GHOST_RATES)?;
+        if let Some(t) = n.ghost_rates_tau {
+            range("numerics.ghost_rates_tau", t, 0.5, 100.0, true)?;
+            if ghost_rates != GhostRates::Follow {
+                return Err(SceneError::Field {
+                    field: "numerics.ghost_rates_tau".into(),
+                    value: t.to_string(),
+                    bound: "needs numerics.ghost_rates = \"follow\"".into(),
+                });
+            }
+        }
         if !(0.0..=1.0).contains(&n.viscosity_rebuild) {
             return Err(SceneError::Field {
                 field: "numerics.viscosity_rebuild".into(),
@@ -693,6 +711,32 @@ mod tests {
         let u = s.lattice_units().unwrap();
         assert_eq!((u.nx, u.ny, u.nz), (125, 125, 100));
         assert_eq!(Scene::from_toml(&s.to_toml()).unwrap(), s);
+    }
+
+    #[test]
+    fn ghost_rates_resolve_and_their_tau_needs_follow() {
+        let parse = |n: &str| Scene::from_toml(&format!("[numerics]\n{n}\n")).map(|s| s.validate());
+        let p = parse("ghost_rates = \"follow\"").unwrap().unwrap();
+        assert_eq!(p.ghost_rates, GhostRates::Follow);
+        let p = parse("ghost_rates = \"follow\"\nghost_rates_tau = 0.8").unwrap();
+        assert!(p.is_ok());
+        let e = parse("ghost_rates_tau = 0.8")
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("numerics.ghost_rates_tau") && e.contains("follow"),
+            "{e}"
+        );
+        let e = parse("ghost_rates = \"follow\"\nghost_rates_tau = 0.5")
+            .unwrap()
+            .unwrap_err();
+        assert!(e.to_string().contains("(0.5, 100]"), "{e}");
+        let e = parse("ghost_rates = \"magic\"")
+            .unwrap()
+            .unwrap_err()
+            .to_string();
+        assert!(e.contains("`paper` or `follow`"), "{e}");
     }
 
     #[test]

@@ -257,7 +257,8 @@ impl Simulation {
         let mut lp = LatticeParams::new(dims, units.tau_outer, Boundary::shear(units.k, units.ny));
         lp.forcing = params.forcing;
         if params.ghost_rates == crate::scene::GhostRates::Follow {
-            lp.rates = lp.rates.following(units.tau_outer);
+            let held = scene.numerics.ghost_rates_tau.unwrap_or(units.tau_outer);
+            lp.rates = lp.rates.following(held);
         }
         (lp.precision, lp.stream) = scene.numerics.lattice_storage();
         let mut lattice = Lattice::new(lp)?;

@@ -5,7 +5,8 @@
 //! empty or unicode strings).
 //!
 //! The base is `scenes/default.toml` with every other documented key added at a valid value,
-//! so each of the scene's 26 keys can be mutated. One mutation per case:
+//! so each of the scene's 26 keys can be mutated (not the optional `numerics.ghost_rates_tau`,
+//! which has no value equal to its absence). One mutation per case:
 //!
 //! - a key's value replaced by one of a list of hostile literals or a random number: refused
 //!   naming that key, or accepted (then the value is in range: a valid scene round-trips
