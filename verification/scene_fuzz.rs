@@ -46,7 +46,7 @@ const BASE: [(&str, &str, &str); 26] = [
     ("numerics", "precision", "\"f64\""),
     ("numerics", "stream", "\"in_place\""),
     ("numerics", "radius_correction", "\"hydrodynamic\""),
-    ("numerics", "ghost_rates", "\"follow\""),
+    ("numerics", "ghost_rates", "\"paper\""),
     ("domain", "size_radii", "[10.0, 10.0, 8.0]"),
     ("output", "sample_every_kt", "0.01"),
     ("output", "checkpoint_every_kt", "1.0"),
