@@ -715,27 +715,23 @@ mod tests {
 
     #[test]
     fn ghost_rates_resolve_and_their_tau_needs_follow() {
-        let parse = |n: &str| Scene::from_toml(&format!("[numerics]\n{n}\n")).map(|s| s.validate());
-        let p = parse("ghost_rates = \"follow\"").unwrap().unwrap();
+        let parse = |n: &str| {
+            Scene::from_toml(&format!("[numerics]\n{n}\n"))
+                .unwrap()
+                .validate()
+        };
+        let err = |n: &str| parse(n).unwrap_err().to_string();
+        let p = parse("ghost_rates = \"follow\"").unwrap();
         assert_eq!(p.ghost_rates, GhostRates::Follow);
-        let p = parse("ghost_rates = \"follow\"\nghost_rates_tau = 0.8").unwrap();
-        assert!(p.is_ok());
-        let e = parse("ghost_rates_tau = 0.8")
-            .unwrap()
-            .unwrap_err()
-            .to_string();
+        assert!(parse("ghost_rates = \"follow\"\nghost_rates_tau = 0.8").is_ok());
+        let e = err("ghost_rates_tau = 0.8");
         assert!(
             e.contains("numerics.ghost_rates_tau") && e.contains("follow"),
             "{e}"
         );
-        let e = parse("ghost_rates = \"follow\"\nghost_rates_tau = 0.5")
-            .unwrap()
-            .unwrap_err();
-        assert!(e.to_string().contains("(0.5, 100]"), "{e}");
-        let e = parse("ghost_rates = \"magic\"")
-            .unwrap()
-            .unwrap_err()
-            .to_string();
+        let e = err("ghost_rates = \"follow\"\nghost_rates_tau = 0.5");
+        assert!(e.contains("(0.5, 100]"), "{e}");
+        let e = err("ghost_rates = \"magic\"");
         assert!(e.contains("`paper` or `follow`"), "{e}");
     }
 

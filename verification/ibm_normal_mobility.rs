@@ -40,7 +40,7 @@
 //!    the same m_2(5) at second order (measured r∞ 0.771, 0.926; order 1.63; asserted in the
 //!    band of claim 2), and their gap to the paper's fixed rates, 0.0316 at a = 4 and 0.0132 at
 //!    a = 8, falls at order 1.26 (asserted > 1: a consistent scheme's error, vanishing with a).
-//!    About 13 s (the paper-rate shells are measured again).
+//!    In the case of claim 4, about 5 s more.
 //!
 //! Full tier (`#[ignore]`, about 10 minutes of one core): `capsule report normal_mobility
 //! --tier full` (normal and tangential parts at a = 4, 5, 6, 8, 12; the capsule runs' shells).
@@ -56,8 +56,8 @@ use std::path::Path;
 
 /// Measures `shells` (two radii of one ladder) under the normal load and asserts claims 1–2
 /// (or 4) for them: r∞ < 1 at both, and the deficit 1 − r∞ falls at an observed order in
-/// 1.4–2.4 from the first radius to the second. Returns the order.
-fn deficit_falls_at_second_order(label: &str, shells: &[ShellSpec]) -> f64 {
+/// 1.4–2.4 from the first radius to the second. Returns (a, r∞) of each shell.
+fn deficit_falls_at_second_order(label: &str, shells: &[ShellSpec]) -> Vec<(f64, f64)> {
     let rs: Vec<(f64, f64)> = shells
         .iter()
         .map(|&s| {
@@ -81,7 +81,7 @@ fn deficit_falls_at_second_order(label: &str, shells: &[ShellSpec]) -> f64 {
         (1.4..2.4).contains(&p),
         "{label}: order {p:.3} of the normal mobility's deficit outside 1.4–2.4"
     );
-    p
+    rs
 }
 
 #[test]
@@ -94,39 +94,30 @@ fn normal_mobility_quick() {
 fn viscosity_field_shell_converges_to_the_drop_mobility() {
     // Claim 4 (measured r_inf 0.720, 0.917 and order 1.76 at V = 0.2; 0.803, 0.939 and 1.70
     // at V = 5).
-    for lambda in [0.2, 5.0] {
-        let shells: Vec<ShellSpec> = normal_mobility::ratio_ladder(false)
-            .into_iter()
+    let ladder = normal_mobility::ratio_ladder(false);
+    let at = |lambda: f64| -> Vec<ShellSpec> {
+        ladder
+            .iter()
+            .copied()
             .filter(|s| s.viscosity_ratio == lambda)
-            .collect();
-        deficit_falls_at_second_order(&format!("V = {lambda}"), &shells);
-    }
-}
-
-#[test]
-fn following_ghost_rates_converge_to_the_same_drop_mobility() {
-    // Claim 5 (measured: r_inf 0.771, 0.926, order 1.63; gaps 0.0316, 0.0132, order 1.26).
-    let paper: Vec<ShellSpec> = normal_mobility::ratio_ladder(false)
+            .collect()
+    };
+    deficit_falls_at_second_order("V = 0.2", &at(0.2));
+    let paper = deficit_falls_at_second_order("V = 5", &at(5.0));
+    // Claim 5, the same V = 5 shells with following ghost rates (measured: r_inf 0.771, 0.926,
+    // order 1.63; gaps to the paper's rates 0.0316, 0.0132, order 1.26).
+    let follow: Vec<ShellSpec> = at(5.0)
         .into_iter()
-        .filter(|s| s.viscosity_ratio == 5.0)
-        .collect();
-    let follow: Vec<ShellSpec> = paper
-        .iter()
-        .map(|&s| ShellSpec {
+        .map(|s| ShellSpec {
             follow_rates: true,
             ..s
         })
         .collect();
-    deficit_falls_at_second_order("V = 5, following rates", &follow);
-    let r = |s: ShellSpec| {
-        isolated(s, Load::Normal)
-            .unwrap_or_else(|e| panic!("{e}"))
-            .compliance
-    };
+    let follow = deficit_falls_at_second_order("V = 5, following rates", &follow);
     let gap: Vec<(f64, f64)> = paper
         .iter()
         .zip(&follow)
-        .map(|(&p, &f)| (p.a, r(p) - r(f)))
+        .map(|(&(a, rp), &(_, rf))| (a, rp - rf))
         .collect();
     for &(a, g) in &gap {
         eprintln!("V = 5, a = {a}: r_inf paper - follow = {g:.5}");

@@ -109,12 +109,8 @@ pub struct Case {
     /// The MRT's s_q, s_m follow the local viscosity (Λ held at the fluid's τ,
     /// `Rates::following`) as a capsule run's `numerics.ghost_rates = "follow"`; false: the
     /// paper's fixed rates.
-    #[serde(default, skip_serializing_if = "is_false")]
+    #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub follow_rates: bool,
-}
-
-fn is_false(b: &bool) -> bool {
-    !*b
 }
 
 fn unit_ratio() -> Real {

@@ -455,16 +455,17 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
     }
     let summary = folder.read_summary()?;
     let (c, n, p) = (&scene.capsule, &scene.numerics, &scene.physics);
+    let ghost = scene.validate().map_err(|e| e.to_string())?.ghost_rates;
     let kernel = KernelKind::ALL
         .into_iter()
         .find(|k| k.name() == n.kernel)
         .ok_or_else(|| format!("numerics.kernel `{}` has no shell measurement", n.kernel))?;
     let a_m = crate::ibm::hydrodynamic::membrane_radius(c.radius, &n.kernel, &n.radius_correction)
         .ok_or_else(|| format!("numerics.radius_correction `{}`", n.radius_correction))?;
-    // The shell with the run's ghost rates (validated scene: `follow` or the paper's).
+    // The shell with the run's ghost rates.
     let shell = isolated(
         ShellSpec {
-            follow_rates: n.ghost_rates == "follow",
+            follow_rates: ghost == crate::scene::GhostRates::Follow,
             ..ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v)
         },
         Load::Normal,

@@ -330,9 +330,9 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(
     f[18] = f[18] + (d_yz + dpyz - (yr + zr));
 }
 
-#[cfg(test)]
 /// The pure per-cell kernel: collides one cell of the viscosity field (following ghost rates
 /// apply, [`ghost_rates`]) with the chosen forcing scheme.
+#[cfg(test)]
 pub(crate) fn collide_cell(
     f: &mut [Real; Q],
     force: [Real; 3],
