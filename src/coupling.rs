@@ -18,7 +18,7 @@
 use crate::ibm::{self, Cosine4, Grid, Peskin4, Roma3};
 use crate::lbm::{rate_of_viscosity, Lattice};
 use crate::membrane::{Membrane, MembraneError, Mesh};
-use crate::viscosity::{BandTracker, ViscosityField, BAND};
+use crate::viscosity::{BandTracker, Contrast, ViscosityField, BAND};
 use crate::Real;
 use nalgebra::Vector3;
 use serde::{Deserialize, Serialize};
@@ -235,6 +235,8 @@ impl Capsule {
 struct ViscosityCoupling {
     mu_c: Real,
     mu_a: Real,
+    /// Half width of the Heaviside (eq. 2.9; the paper's 2).
+    half_width: Real,
     s_outer: Real,
     mesh: Mesh,
     field: Option<ViscosityField>,
@@ -279,13 +281,14 @@ pub struct Coupling {
 }
 
 impl Coupling {
-    /// `viscosity`: `Some((μ_c, μ_a))` (kinematic, lattice units) when the inner and outer
-    /// viscosities differ; `mesh` gives the connectivity for the signed distance.
+    /// `viscosity`: `Some` (μ_c, μ_a kinematic, lattice units, and the Heaviside's half width)
+    /// when the inner and outer viscosities differ; `mesh` gives the connectivity for the
+    /// signed distance.
     pub fn new(
         kernel: KernelChoice,
         dims: [usize; 3],
         mesh: &Mesh,
-        viscosity: Option<(Real, Real)>,
+        viscosity: Option<Contrast>,
         viscosity_rebuild: Real,
     ) -> Coupling {
         let n = mesh.n_vertices();
@@ -299,10 +302,11 @@ impl Coupling {
             force_window: None,
             stencils: ibm::Stencils::default(),
             stencil_key: None,
-            visc: viscosity.map(|(mu_c, mu_a)| ViscosityCoupling {
-                mu_c,
-                mu_a,
-                s_outer: rate_of_viscosity(mu_a),
+            visc: viscosity.map(|c| ViscosityCoupling {
+                mu_c: c.mu_c,
+                mu_a: c.mu_a,
+                half_width: c.half_width,
+                s_outer: rate_of_viscosity(c.mu_a),
                 mesh: mesh.clone(),
                 field: None,
                 mu: Vec::new(),
@@ -506,7 +510,7 @@ impl Coupling {
         }
         let g = w.grid();
         if v.field.as_ref().map(|f| *f.grid()) != Some(g) {
-            v.field = Some(ViscosityField::new(g, &v.mesh));
+            v.field = Some(ViscosityField::new(g, &v.mesh).with_half_width(v.half_width));
         }
         v.mu.clear();
         v.mu.resize(w.len(), v.mu_a);

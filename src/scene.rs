@@ -185,6 +185,16 @@ pub struct NumericsSection {
     /// resolved scene only when set.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub ghost_rates_tau: Option<Real>,
+    /// Half width of the viscosity field's smoothed Heaviside (eq. 2.9), in lattice spacings:
+    /// default 2, the paper's 2h. A narrower one smears the viscosity jump over fewer nodes
+    /// (`reports/heaviside_width/`). Range (0, 2]; no effect at V = 1. Written to the
+    /// resolved scene only when not 2.
+    #[serde(skip_serializing_if = "is_paper_half_width")]
+    pub heaviside_half_width: Real,
+}
+
+fn is_paper_half_width(v: &Real) -> bool {
+    *v == crate::viscosity::HEAVISIDE_HALF_WIDTH
 }
 
 fn is_paper_str(v: &String) -> bool {
@@ -236,6 +246,7 @@ impl Default for NumericsSection {
             radius_correction: "none".into(),
             ghost_rates: "paper".into(),
             ghost_rates_tau: None,
+            heaviside_half_width: crate::viscosity::HEAVISIDE_HALF_WIDTH,
         }
     }
 }
@@ -558,6 +569,13 @@ impl Scene {
                 });
             }
         }
+        range(
+            "numerics.heaviside_half_width",
+            n.heaviside_half_width,
+            0.0,
+            crate::viscosity::HEAVISIDE_HALF_WIDTH,
+            true,
+        )?;
         if !(0.0..=1.0).contains(&n.viscosity_rebuild) {
             return Err(SceneError::Field {
                 field: "numerics.viscosity_rebuild".into(),
@@ -733,6 +751,26 @@ mod tests {
         assert!(e.contains("(0.5, 100]"), "{e}");
         let e = err("ghost_rates = \"magic\"");
         assert!(e.contains("`paper` or `follow`"), "{e}");
+    }
+
+    #[test]
+    fn heaviside_half_width_is_bounded_and_written_only_when_set() {
+        let scene = |n: &str| Scene::from_toml(&format!("[numerics]\n{n}\n")).unwrap();
+        assert!(scene("heaviside_half_width = 1.0").validate().is_ok());
+        for bad in ["0.0", "-1.0", "2.5"] {
+            let e = scene(&format!("heaviside_half_width = {bad}"))
+                .validate()
+                .unwrap_err()
+                .to_string();
+            assert!(
+                e.contains("numerics.heaviside_half_width") && e.contains("(0, 2]"),
+                "{e}"
+            );
+        }
+        let paper = toml::to_string(&scene("")).unwrap();
+        assert!(!paper.contains("heaviside_half_width"), "{paper}");
+        let narrow = toml::to_string(&scene("heaviside_half_width = 1.0")).unwrap();
+        assert!(narrow.contains("heaviside_half_width = 1.0"), "{narrow}");
     }
 
     #[test]

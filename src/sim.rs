@@ -304,7 +304,11 @@ impl Simulation {
         let viscosity = params
             .models
             .viscosity_field
-            .then_some((units.nu_inner, units.nu_outer));
+            .then_some(crate::viscosity::Contrast {
+                mu_c: units.nu_inner,
+                mu_a: units.nu_outer,
+                half_width: scene.numerics.heaviside_half_width,
+            });
         let coupling = Coupling::new(
             params.kernel,
             [units.nx, units.ny, units.nz],

@@ -17,7 +17,7 @@ use rayon::prelude::*;
 use std::f64::consts::PI;
 
 /// Half width of the Heaviside (2h, eq. 2.9).
-pub(crate) const HEAVISIDE_HALF_WIDTH: Real = 2.0;
+pub const HEAVISIDE_HALF_WIDTH: Real = 2.0;
 
 /// Width of the band of exact distances. Beyond 2h H is 0 or 1; the row walk only needs the
 /// nodes next to a crossing (|d| ≤ h) in the band, so a margin of h/2 is enough.
@@ -28,14 +28,32 @@ const SLAB: usize = 4;
 
 /// Smoothed Heaviside of eq. 2.9, h = 1: its derivative is the 1D cosine kernel.
 pub fn heaviside(d: Real) -> Real {
-    // Closed ends so that H(±2h) is exactly 0 and 1 (the formula leaves round-off there).
-    if d <= -HEAVISIDE_HALF_WIDTH {
+    heaviside_of_width(d, HEAVISIDE_HALF_WIDTH)
+}
+
+/// The Heaviside of eq. 2.9 with half width `w` instead of the paper's 2h: the same shape,
+/// 0 for d ≤ −w and 1 for d ≥ w (`numerics.heaviside_half_width`). At w = 2 it is
+/// [`heaviside`] bit for bit (d/2 and (π/2)·d are the paper form's exact products).
+pub fn heaviside_of_width(d: Real, w: Real) -> Real {
+    // Closed ends so that H(±w) is exactly 0 and 1 (the formula leaves round-off there).
+    if d <= -w {
         0.0
-    } else if d >= HEAVISIDE_HALF_WIDTH {
+    } else if d >= w {
         1.0
     } else {
-        0.5 * (1.0 + 0.5 * d + (0.5 * PI * d).sin() / PI)
+        0.5 * (1.0 + d / w + (PI / w * d).sin() / PI)
     }
+}
+
+/// The viscosity contrast of eq. 2.10 and the half width of its Heaviside.
+#[derive(Clone, Copy, Debug, PartialEq)]
+pub struct Contrast {
+    /// Inner (capsule) kinematic viscosity, lattice units.
+    pub mu_c: Real,
+    /// Outer (ambient) kinematic viscosity, lattice units.
+    pub mu_a: Real,
+    /// Half width of the Heaviside in lattice spacings, in (0, 2]; the paper's 2h = 2.
+    pub half_width: Real,
 }
 
 /// Eq. 2.10: μ = μ_c + (μ_a − μ_c) H(d).
@@ -55,6 +73,8 @@ pub struct ViscosityField {
     /// Centroid and circumscribing radius (about the centroid) of each triangle.
     balls: Vec<(Vector3<Real>, Real)>,
     distance: Vec<Real>,
+    /// Half width of the Heaviside (the paper's [`HEAVISIDE_HALF_WIDTH`] unless set).
+    half_width: Real,
     /// Per z slab, the nodes (slab-local indices) given a distance by the last update, so the
     /// next one resets only those.
     touched: Vec<Vec<u32>>,
@@ -74,8 +94,21 @@ impl ViscosityField {
             vertex_normal: vec![Vector3::zeros(); mesh.n_vertices()],
             balls: vec![(Vector3::zeros(), 0.0); mesh.n_triangles()],
             distance: vec![Real::INFINITY; grid.len()],
+            half_width: HEAVISIDE_HALF_WIDTH,
             touched: vec![Vec::with_capacity(1 << 12); grid.nz.div_ceil(SLAB)],
         }
+    }
+
+    /// The same field with the Heaviside's half width `w` lattice spacings instead of the
+    /// paper's 2 (`numerics.heaviside_half_width`). The band of exact distances stays
+    /// [`BAND`], wide enough for any `w` up to 2.
+    pub fn with_half_width(mut self, w: Real) -> ViscosityField {
+        assert!(
+            w > 0.0 && w <= HEAVISIDE_HALF_WIDTH,
+            "the Heaviside's half width must lie in (0, {HEAVISIDE_HALF_WIDTH}]"
+        );
+        self.half_width = w;
+        self
     }
 
     pub(crate) fn grid(&self) -> &Grid {
@@ -217,6 +250,7 @@ impl ViscosityField {
     /// [`ViscosityField::update`]).
     fn fill(&self, mu_c: Real, mu_a: Real, out: &mut [Real]) {
         let g = self.grid;
+        let w = self.half_width;
         let side = |inside: bool| if inside { mu_c } else { mu_a };
         out.par_chunks_mut(g.nx)
             .zip(self.distance.par_chunks(g.nx))
@@ -231,7 +265,7 @@ impl ViscosityField {
                     let i = (first + m) % g.nx;
                     if d[i].is_finite() {
                         inside = d[i] < 0.0;
-                        o[i] = viscosity(mu_c, mu_a, d[i]);
+                        o[i] = mu_c + (mu_a - mu_c) * heaviside_of_width(d[i], w);
                     } else {
                         o[i] = side(inside);
                     }
@@ -744,6 +778,23 @@ mod tests {
         assert!((heaviside(0.0) - 0.5).abs() < 1e-15);
         assert!((heaviside(2.0) - 1.0).abs() < 1e-15);
         assert_eq!(viscosity(5.0, 1.0, -10.0), 5.0);
+        for w in [0.5, 1.0] {
+            assert_eq!(heaviside_of_width(-w, w), 0.0);
+            assert_eq!(heaviside_of_width(w, w), 1.0);
+            assert!((heaviside_of_width(0.0, w) - 0.5).abs() < 1e-15);
+            // The same shape: H_w(d) = H(2d/w).
+            for d in [-0.3 * w, 0.1 * w, 0.7 * w] {
+                assert!((heaviside_of_width(d, w) - heaviside(2.0 * d / w)).abs() < 1e-15);
+            }
+        }
+        // The paper's width is the paper's formula bit for bit.
+        for k in 0..=400 {
+            let d = -2.0 + 0.01 * k as Real + 1e-3;
+            let paper = 0.5 * (1.0 + 0.5 * d + (0.5 * PI * d).sin() / PI);
+            if d.abs() < 2.0 {
+                assert_eq!(heaviside(d).to_bits(), paper.to_bits(), "d = {d}");
+            }
+        }
     }
 
     /// The band tracker against the full rebuild: a sphere stretched along a turning axis,

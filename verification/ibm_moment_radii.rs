@@ -36,6 +36,7 @@ fn run(a: f64, l: usize, load: Load) -> Measurement {
         re: 1e-3,
         viscosity_ratio: 1.0,
         follow_rates: false,
+        heaviside_half_width: 2.0,
     };
     let m = measure(&c).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(

@@ -122,6 +122,73 @@ fn layered_couette_sharp_and_smoothed() {
     }
 }
 
+/// The Heaviside's half width w (`numerics.heaviside_half_width`; the paper's 2h = 2) against
+/// the sharp interface, ratios 5 and 0.2, w = 2, 1, 0.5, the interface midway between nodes
+/// and a quarter and a half spacing from there (a capsule's membrane sits anywhere). In
+/// Couette flow the shear stress is uniform, so a smoothed μ(y) moves the profile by
+/// ∫(1/μ − 1/μ_sharp) dy over the band: w times a number of the ratio alone, first order in
+/// w. The lattice samples μ at the nodes, which adds a staircase error of its own that does
+/// not fall with w (a node on the interface takes the middle value). Claims, from the mean over
+/// the three offsets of the largest error against the sharp exact profile: from w = 2 to 1 it
+/// falls at an observed order in w of about 1 (band 0.7–1.3: measured 1.06 at ratio 5, 0.81 at
+/// 0.2, where the staircase part is larger), and w = 0.5 is below w = 1 (measured 0.0062
+/// against 0.0095 at ratio 5, 0.0051 against 0.0113 at 0.2).
+#[test]
+fn layered_couette_smoothing_costs_first_order_in_the_half_width() {
+    use capsule_lbm::viscosity::heaviside_of_width;
+    let (ny, k, tau1) = (32usize, 0.002, 0.8);
+    let h = ny as f64;
+    let (ub, ut) = (-0.5 * k * h, 0.5 * k * h);
+    let mu1 = viscosity_of_rate(1.0 / tau1);
+    let offsets = [0.0, 0.25, 0.5];
+    for ratio in [5.0, 0.2] {
+        let mu2 = ratio * mu1;
+        let mut means = Vec::new();
+        for w in [2.0, 1.0, 0.5] {
+            let mut sum = 0.0;
+            for phi in offsets {
+                let y0 = 0.5 * h + phi;
+                let mu_sharp = |y: f64| if y < y0 { mu1 } else { mu2 };
+                let mu = |y: f64| mu1 + (mu2 - mu1) * heaviside_of_width(y - y0, w);
+                let dims = Dims::new(1, ny, 1);
+                let mut lat =
+                    Lattice::new(LatticeParams::new(dims, tau1, Boundary::shear(k, ny))).unwrap();
+                {
+                    let field = lat.s_nu_field_mut();
+                    for y in 0..ny {
+                        field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
+                    }
+                }
+                let (steps, change) = run_to_steady(&mut lat, 1000, 1e-15, 1_000_000);
+                assert!(
+                    change < 1e-15,
+                    "ratio {ratio}, w {w}: not steady after {steps} steps"
+                );
+                let u = column_ux(&lat);
+                let e_sharp = (0..ny)
+                    .map(|j| (u[j] - layered_couette(node_y(j), h, ub, ut, mu_sharp, 64)).abs())
+                    .fold(0.0, f64::max)
+                    / (ut - ub);
+                sum += e_sharp;
+            }
+            let mean = sum / offsets.len() as f64;
+            eprintln!(
+                "layered {ratio}, half width {w}: mean error against the sharp profile {mean:e}"
+            );
+            means.push(mean);
+        }
+        let order = (means[0] / means[1]).log2();
+        assert!(
+            (0.7..=1.3).contains(&order),
+            "ratio {ratio}: from w = 2 to 1 the smoothing error falls at order {order}, not 1 ({means:?})"
+        );
+        assert!(
+            means[2] < means[1],
+            "ratio {ratio}: w = 0.5 not below w = 1 ({means:?})"
+        );
+    }
+}
+
 /// Measured at most 6.5e-6 (ratio 10).
 const SHARP_BOUND: f64 = 8e-6;
 /// Measured at most 3.15e-3 (ratio 10).

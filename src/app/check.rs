@@ -52,6 +52,17 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
         },
         if models.bending { "yes" } else { "no (Eb = 0)" }
     );
+    if models.viscosity_field {
+        let w = scene.numerics.heaviside_half_width;
+        println!(
+            "viscosity jump     smoothed Heaviside of half width {w} lattice spacings (eq. 2.9{})",
+            if w == crate::viscosity::HEAVISIDE_HALF_WIDTH {
+                ": the paper's 2h"
+            } else {
+                "; the paper's is 2, numerics.heaviside_half_width"
+            }
+        );
+    }
     let rates = sim.lattice().params().rates;
     if rates.follow.is_some() && !models.viscosity_field {
         println!("mrt ghost rates    `follow`, at V = 1 the fixed s_q = {}, s_m = {} (no viscosity field)", rates.s_q, rates.s_m);

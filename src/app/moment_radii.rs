@@ -45,7 +45,7 @@ use super::shell::{run_until_steady, Shell};
 use crate::ibm::Grid;
 use crate::ibm::{Cosine4, DeltaKernel, Peskin4, Roma3};
 use crate::lbm::{rate_of_viscosity, viscosity_of_rate, Boundary, Dims, Lattice, LatticeParams};
-use crate::viscosity::ViscosityField;
+use crate::viscosity::{Contrast, ViscosityField, HEAVISIDE_HALF_WIDTH};
 use crate::Real;
 use nalgebra::{Matrix3, Vector3};
 use serde::{Deserialize, Serialize};
@@ -111,6 +111,21 @@ pub struct Case {
     /// paper's fixed rates.
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub follow_rates: bool,
+    /// Half width of the viscosity field's Heaviside (lattice spacings; the paper's 2), as a
+    /// capsule run's `numerics.heaviside_half_width`.
+    #[serde(
+        default = "paper_half_width",
+        skip_serializing_if = "is_paper_half_width"
+    )]
+    pub heaviside_half_width: Real,
+}
+
+pub(crate) fn paper_half_width() -> Real {
+    HEAVISIDE_HALF_WIDTH
+}
+
+pub(crate) fn is_paper_half_width(w: &Real) -> bool {
+    *w == HEAVISIDE_HALF_WIDTH
 }
 
 fn unit_ratio() -> Real {
@@ -273,7 +288,15 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
                 case.viscosity_ratio
             ));
         }
-        set_viscosity_field(&mut lat, &shell, case.viscosity_ratio * mu, mu)?;
+        set_viscosity_field(
+            &mut lat,
+            &shell,
+            Contrast {
+                mu_c: case.viscosity_ratio * mu,
+                mu_a: mu,
+                half_width: case.heaviside_half_width,
+            },
+        )?;
     }
     // The imposed rate for the target Re: surface speed U = rate · a, Re = U a/ν.
     let rate = case.re * mu / (case.a * case.a);
@@ -343,17 +366,12 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
 /// Eq. 2.10 about the held shell on the whole periodic box (μ_c inside, μ_a outside, the
 /// smoothed Heaviside of eq. 2.9 between), set as the lattice's relaxation-rate field, as
 /// the coupling sets it about a capsule.
-fn set_viscosity_field(
-    lat: &mut Lattice,
-    shell: &Shell,
-    mu_c: Real,
-    mu_a: Real,
-) -> Result<(), String> {
+fn set_viscosity_field(lat: &mut Lattice, shell: &Shell, c: Contrast) -> Result<(), String> {
     let d = lat.dims();
     let grid = Grid::new(d.nx, d.ny, d.nz, [true; 3]);
-    let mut field = ViscosityField::new(grid, &shell.mesh);
+    let mut field = ViscosityField::new(grid, &shell.mesh).with_half_width(c.half_width);
     let mut mu = vec![0.0; grid.len()];
-    field.update(&shell.markers(), mu_c, mu_a, &mut mu);
+    field.update(&shell.markers(), c.mu_c, c.mu_a, &mut mu);
     let s = lat.try_s_nu_field_mut().map_err(|e| e.to_string())?;
     for (s, m) in s.iter_mut().zip(&mu) {
         *s = rate_of_viscosity(*m);
@@ -416,6 +434,7 @@ pub fn ladder(full: bool) -> Vec<Case> {
                         re: 1e-3,
                         viscosity_ratio: 1.0,
                         follow_rates: false,
+                        heaviside_half_width: HEAVISIDE_HALF_WIDTH,
                     });
                 }
             }

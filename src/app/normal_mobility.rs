@@ -66,6 +66,12 @@ pub struct ShellSpec {
     /// s_q, s_m follow the local viscosity ([`Case::follow_rates`]).
     #[serde(default, skip_serializing_if = "std::ops::Not::not")]
     pub follow_rates: bool,
+    /// Half width of the viscosity field's Heaviside ([`Case::heaviside_half_width`]).
+    #[serde(
+        default = "super::moment_radii::paper_half_width",
+        skip_serializing_if = "super::moment_radii::is_paper_half_width"
+    )]
+    pub heaviside_half_width: Real,
 }
 
 fn cosine() -> KernelKind {
@@ -93,6 +99,7 @@ impl ShellSpec {
             tau: TAU,
             viscosity_ratio: 1.0,
             follow_rates: false,
+            heaviside_half_width: crate::viscosity::HEAVISIDE_HALF_WIDTH,
         }
     }
 
@@ -210,6 +217,7 @@ pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
         re: 1e-3,
         viscosity_ratio: shell.viscosity_ratio,
         follow_rates: shell.follow_rates,
+        heaviside_half_width: shell.heaviside_half_width,
     })
 }
 
@@ -462,10 +470,11 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
         .ok_or_else(|| format!("numerics.kernel `{}` has no shell measurement", n.kernel))?;
     let a_m = crate::ibm::hydrodynamic::membrane_radius(c.radius, &n.kernel, &n.radius_correction)
         .ok_or_else(|| format!("numerics.radius_correction `{}`", n.radius_correction))?;
-    // The shell with the run's ghost rates.
+    // The shell with the run's ghost rates and Heaviside.
     let shell = isolated(
         ShellSpec {
             follow_rates: ghost == crate::scene::GhostRates::Follow,
+            heaviside_half_width: n.heaviside_half_width,
             ..ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v)
         },
         Load::Normal,
