@@ -2,7 +2,8 @@
 
     python3 reports/heaviside_width/table.py > reports/heaviside_width/table.md
 
-Half width w = 1, 0.5 (numerics.heaviside_half_width): the folders here, each with the
+Half width w = 1, 0.5 (numerics.heaviside_half_width), and one w = 2 run at a = 8 with 5120
+triangles (mesh level 4 instead of 3): the folders here, each with the
 mobility.json that `capsule mobility` wrote (its shell at the run's w). w = 2 (the paper's):
 reports/tau_at_v5/ (a = 5, tau = 2) and the members of reports/table1/radius_ca0.05_eb0/
 (a = 8, tau = 2, runs.csv), with r_inf of their shells from
@@ -37,7 +38,8 @@ for d in sorted(os.listdir(HERE)):
     m = json.load(open(os.path.join(p, "mobility.json")))
     rows.append({
         "a": s["lattice"]["a"], "V": s["scene"]["physics"]["V"],
-        "w": s["scene"]["numerics"]["heaviside_half_width"],
+        "w": s["scene"]["numerics"].get("heaviside_half_width", 2.0),
+        "level": s["scene"]["capsule"]["mesh_level"],
         "kts": s["response_fit"]["k_tau"], "ktr": s["recovery_fit"]["k_tau"],
         "D": s["at_stop"]["D_xy"], "r": m["r_inf"], "factor": m["factor"],
     })
@@ -45,7 +47,7 @@ for v in ["v5", "v02"]:
     s = json.load(open(os.path.join(ROOT, f"reports/tau_at_v5/{v}_tau2.0/summary.json")))
     a, V = s["lattice"]["a"], s["scene"]["physics"]["V"]
     rows.append({
-        "a": a, "V": V, "w": 2.0,
+        "a": a, "V": V, "w": 2.0, "level": 3,
         "kts": s["response_fit"]["k_tau"], "ktr": s["recovery_fit"]["k_tau"],
         "D": s["at_stop"]["D_xy"],
     })
@@ -54,7 +56,7 @@ with open(os.path.join(ROOT, "reports/table1/radius_ca0.05_eb0/runs.csv")) as f:
         a, V, eta = float(m["radius"]), float(m["V"]), float(m["eta"])
         if a == 8.0 and eta == 0.0 and V != 1.0:
             rows.append({
-                "a": a, "V": V, "w": 2.0,
+                "a": a, "V": V, "w": 2.0, "level": int(m["mesh_level"]),
                 "kts": float(m["k_tau_s"]), "ktr": float(m["k_tau_r"]), "D": float(m["D_stop"]),
             })
 A_M = {5.0: 4.508, 8.0: 7.508}  # marker radii of the hydrodynamic radius correction
@@ -63,11 +65,11 @@ for r in rows:
         r["r"] = R_INF[(r["a"], r["V"])]
         r["factor"] = r["r"] * r["a"] / A_M[r["a"]]
 
-rows.sort(key=lambda r: (-r["V"], -r["w"], r["a"]))
-print("| V | w | a | kτ_s | kτ_r | D at stop (kt = 8) | r∞ (shell at w) | kτ_r scaled |")
-print("|---|---|---|---|---|---|---|---|")
+rows.sort(key=lambda r: (-r["V"], -r["w"], r["a"], r["level"]))
+print("| V | w | a | mesh level | kτ_s | kτ_r | D at stop (kt = 8) | r∞ (shell at w) | kτ_r scaled |")
+print("|---|---|---|---|---|---|---|---|---|")
 for r in rows:
-    print(f"| {r['V']} | {r['w']} | {r['a']:g} | {r['kts']:.4f} | {r['ktr']:.4f} | {r['D']:.4f} "
+    print(f"| {r['V']} | {r['w']} | {r['a']:g} | {r['level']} | {r['kts']:.4f} | {r['ktr']:.4f} | {r['D']:.4f} "
           f"| {r['r']:.5f} | {r['ktr'] * r['factor']:.4f} |")
 
 print()
@@ -75,7 +77,7 @@ print("Change from w = 2 (%, of the w = 2 value), and from a = 5 to 8 at each w:
 print()
 print("| V | a | w | kτ_s | kτ_r | D |")
 print("|---|---|---|---|---|---|")
-by = {(r["V"], r["w"], r["a"]): r for r in rows}
+by = {(r["V"], r["w"], r["a"]): r for r in rows if r["level"] == 3}
 for V in [5.0, 0.2]:
     for a in [5.0, 8.0]:
         base = by[(V, 2.0, a)]
