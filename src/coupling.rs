@@ -235,8 +235,8 @@ impl Capsule {
 struct ViscosityCoupling {
     mu_c: Real,
     mu_a: Real,
-    /// Half width of the Heaviside (eq. 2.9; the paper's 2).
-    half_width: Real,
+    /// The Heaviside's half width and shift (eq. 2.9; the paper's 2 and 0).
+    contrast: Contrast,
     s_outer: Real,
     mesh: Mesh,
     field: Option<ViscosityField>,
@@ -305,7 +305,7 @@ impl Coupling {
             visc: viscosity.map(|c| ViscosityCoupling {
                 mu_c: c.mu_c,
                 mu_a: c.mu_a,
-                half_width: c.half_width,
+                contrast: c,
                 s_outer: rate_of_viscosity(c.mu_a),
                 mesh: mesh.clone(),
                 field: None,
@@ -510,7 +510,7 @@ impl Coupling {
         }
         let g = w.grid();
         if v.field.as_ref().map(|f| *f.grid()) != Some(g) {
-            v.field = Some(ViscosityField::new(g, &v.mesh).with_half_width(v.half_width));
+            v.field = Some(ViscosityField::new(g, &v.mesh).with_contrast(&v.contrast));
         }
         v.mu.clear();
         v.mu.resize(w.len(), v.mu_a);

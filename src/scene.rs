@@ -191,6 +191,17 @@ pub struct NumericsSection {
     /// resolved scene only when not 2.
     #[serde(skip_serializing_if = "is_paper_half_width")]
     pub heaviside_half_width: Real,
+    /// Where the viscosity field's jump sits: `markers` (default, the paper's: H = ½ on the
+    /// membrane) or `hydrodynamic` (H = ½ at the kernel's measured offset δ outside the
+    /// markers, `ibm::hydrodynamic`, the surface the immersed boundary moves the fluid as:
+    /// with `radius_correction = "hydrodynamic"` that is the capsule's radius). No effect at
+    /// V = 1. Written to the resolved scene only when not `markers`.
+    #[serde(skip_serializing_if = "is_markers_str")]
+    pub viscosity_interface: String,
+}
+
+fn is_markers_str(v: &String) -> bool {
+    v == "markers"
 }
 
 fn is_paper_half_width(v: &Real) -> bool {
@@ -247,6 +258,7 @@ impl Default for NumericsSection {
             ghost_rates: "paper".into(),
             ghost_rates_tau: None,
             heaviside_half_width: crate::viscosity::HEAVISIDE_HALF_WIDTH,
+            viscosity_interface: "markers".into(),
         }
     }
 }
@@ -346,6 +358,8 @@ pub struct Params {
     pub start: StartStop,
     /// `numerics.ghost_rates`.
     pub ghost_rates: GhostRates,
+    /// `numerics.viscosity_interface`.
+    pub viscosity_interface: ViscosityInterface,
     /// Which optional physics is on.
     pub models: Models,
 }
@@ -358,6 +372,21 @@ pub enum GhostRates {
     /// Per cell, holding Λ_q and Λ_m at the outer fluid's values (`lbm::Rates::following`).
     Follow,
 }
+
+/// `numerics.viscosity_interface`: where the viscosity field's jump sits.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum ViscosityInterface {
+    /// The paper's: on the membrane's markers.
+    Markers,
+    /// At the kernel's hydrodynamic offset outside the markers.
+    Hydrodynamic,
+}
+
+/// `numerics.viscosity_interface`.
+const VISCOSITY_INTERFACES: [(&str, ViscosityInterface); 2] = [
+    ("markers", ViscosityInterface::Markers),
+    ("hydrodynamic", ViscosityInterface::Hydrodynamic),
+];
 
 /// `numerics.ghost_rates`.
 const GHOST_RATES: [(&str, GhostRates); 2] =
@@ -576,6 +605,11 @@ impl Scene {
             crate::viscosity::HEAVISIDE_HALF_WIDTH,
             true,
         )?;
+        let viscosity_interface = choice(
+            "numerics.viscosity_interface",
+            &n.viscosity_interface,
+            &VISCOSITY_INTERFACES,
+        )?;
         if !(0.0..=1.0).contains(&n.viscosity_rebuild) {
             return Err(SceneError::Field {
                 field: "numerics.viscosity_rebuild".into(),
@@ -675,12 +709,24 @@ impl Scene {
             curvature_fit,
             start: q.start,
             ghost_rates,
+            viscosity_interface,
             models: Models {
                 viscosity_field: p.v != 1.0,
                 membrane_viscosity,
                 bending: p.eb > 0.0,
             },
         })
+    }
+
+    /// The signed distance from the markers at which the viscosity field's Heaviside is ½
+    /// (`numerics.viscosity_interface`; 0 for an unknown kernel or interface, which
+    /// [`Scene::validate`] refuses).
+    pub fn viscosity_shift(&self) -> Real {
+        let n = &self.numerics;
+        match n.viscosity_interface.as_str() {
+            "hydrodynamic" => crate::ibm::hydrodynamic::radius_offset(&n.kernel).unwrap_or(0.0),
+            _ => 0.0,
+        }
     }
 
     /// The dimensionless physics (paper §3).
@@ -751,6 +797,31 @@ mod tests {
         assert!(e.contains("(0.5, 100]"), "{e}");
         let e = err("ghost_rates = \"magic\"");
         assert!(e.contains("`paper` or `follow`"), "{e}");
+    }
+
+    #[test]
+    fn viscosity_interface_resolves_to_the_kernels_offset() {
+        let scene = |n: &str| Scene::from_toml(&format!("[numerics]\n{n}\n")).unwrap();
+        let s = scene("viscosity_interface = \"hydrodynamic\"");
+        assert_eq!(
+            s.validate().unwrap().viscosity_interface,
+            ViscosityInterface::Hydrodynamic
+        );
+        assert_eq!(s.viscosity_shift(), 0.492);
+        let roma = scene("viscosity_interface = \"hydrodynamic\"\nkernel = \"roma3\"");
+        assert_eq!(roma.viscosity_shift(), 0.390);
+        assert_eq!(scene("").viscosity_shift(), 0.0);
+        assert!(!toml::to_string(&scene(""))
+            .unwrap()
+            .contains("viscosity_interface"));
+        let e = scene("viscosity_interface = \"membrane\"")
+            .validate()
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.contains("numerics.viscosity_interface") && e.contains("`markers` or `hydrodynamic`"),
+            "{e}"
+        );
     }
 
     #[test]

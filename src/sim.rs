@@ -308,6 +308,7 @@ impl Simulation {
                 mu_c: units.nu_inner,
                 mu_a: units.nu_outer,
                 half_width: scene.numerics.heaviside_half_width,
+                shift: scene.viscosity_shift(),
             });
         let coupling = Coupling::new(
             params.kernel,

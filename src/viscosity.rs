@@ -54,6 +54,9 @@ pub struct Contrast {
     pub mu_a: Real,
     /// Half width of the Heaviside in lattice spacings, in (0, 2]; the paper's 2h = 2.
     pub half_width: Real,
+    /// Signed distance from the membrane (positive outside) at which H = ½, in lattice
+    /// spacings, |shift| + half width ≤ [`BAND`]; the paper's 0 (the jump at the membrane).
+    pub shift: Real,
 }
 
 /// Eq. 2.10: μ = μ_c + (μ_a − μ_c) H(d).
@@ -75,6 +78,8 @@ pub struct ViscosityField {
     distance: Vec<Real>,
     /// Half width of the Heaviside (the paper's [`HEAVISIDE_HALF_WIDTH`] unless set).
     half_width: Real,
+    /// Where H = ½ (signed distance; the paper's 0).
+    shift: Real,
     /// Per z slab, the nodes (slab-local indices) given a distance by the last update, so the
     /// next one resets only those.
     touched: Vec<Vec<u32>>,
@@ -95,6 +100,7 @@ impl ViscosityField {
             balls: vec![(Vector3::zeros(), 0.0); mesh.n_triangles()],
             distance: vec![Real::INFINITY; grid.len()],
             half_width: HEAVISIDE_HALF_WIDTH,
+            shift: 0.0,
             touched: vec![Vec::with_capacity(1 << 12); grid.nz.div_ceil(SLAB)],
         }
     }
@@ -109,6 +115,24 @@ impl ViscosityField {
         );
         self.half_width = w;
         self
+    }
+
+    /// The same field with the jump moved to signed distance `shift` from the membrane
+    /// (outward when positive; `numerics.viscosity_interface`). The smoothed band must stay
+    /// inside the band of exact distances: |shift| + half width ≤ [`BAND`].
+    pub fn with_shift(mut self, shift: Real) -> ViscosityField {
+        assert!(
+            shift.abs() + self.half_width <= BAND,
+            "the Heaviside's band |shift| + half width must stay within {BAND}"
+        );
+        self.shift = shift;
+        self
+    }
+
+    /// Both of `c`'s Heaviside parameters ([`ViscosityField::with_half_width`],
+    /// [`ViscosityField::with_shift`]).
+    pub fn with_contrast(self, c: &Contrast) -> ViscosityField {
+        self.with_half_width(c.half_width).with_shift(c.shift)
     }
 
     pub(crate) fn grid(&self) -> &Grid {
@@ -250,7 +274,7 @@ impl ViscosityField {
     /// [`ViscosityField::update`]).
     fn fill(&self, mu_c: Real, mu_a: Real, out: &mut [Real]) {
         let g = self.grid;
-        let w = self.half_width;
+        let (w, shift) = (self.half_width, self.shift);
         let side = |inside: bool| if inside { mu_c } else { mu_a };
         out.par_chunks_mut(g.nx)
             .zip(self.distance.par_chunks(g.nx))
@@ -265,7 +289,7 @@ impl ViscosityField {
                     let i = (first + m) % g.nx;
                     if d[i].is_finite() {
                         inside = d[i] < 0.0;
-                        o[i] = mu_c + (mu_a - mu_c) * heaviside_of_width(d[i], w);
+                        o[i] = mu_c + (mu_a - mu_c) * heaviside_of_width(d[i] - shift, w);
                     } else {
                         o[i] = side(inside);
                     }

@@ -37,6 +37,7 @@ fn run(a: f64, l: usize, load: Load) -> Measurement {
         viscosity_ratio: 1.0,
         follow_rates: false,
         heaviside_half_width: 2.0,
+        heaviside_shift: 0.0,
     };
     let m = measure(&c).unwrap_or_else(|e| panic!("{e}"));
     eprintln!(

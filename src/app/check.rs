@@ -62,6 +62,12 @@ fn print_scene(path: &std::path::Path, time_steps: u64, out: &Path) -> Result<()
                 "; the paper's is 2, numerics.heaviside_half_width"
             }
         );
+        let shift = scene.viscosity_shift();
+        if shift != 0.0 {
+            println!(
+                "viscosity jump at  {shift} lattice spacings outside the markers (numerics.viscosity_interface = \"hydrodynamic\": the kernel's hydrodynamic offset; the paper's is on the markers)"
+            );
+        }
     }
     let rates = sim.lattice().params().rates;
     if rates.follow.is_some() && !models.viscosity_field {

@@ -118,6 +118,14 @@ pub struct Case {
         skip_serializing_if = "is_paper_half_width"
     )]
     pub heaviside_half_width: Real,
+    /// Where the viscosity jump sits, as a capsule run's resolved
+    /// `numerics.viscosity_interface` (signed distance from the markers; the paper's 0).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heaviside_shift: Real,
+}
+
+fn is_zero(v: &Real) -> bool {
+    *v == 0.0
 }
 
 pub(crate) fn paper_half_width() -> Real {
@@ -295,6 +303,7 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
                 mu_c: case.viscosity_ratio * mu,
                 mu_a: mu,
                 half_width: case.heaviside_half_width,
+                shift: case.heaviside_shift,
             },
         )?;
     }
@@ -369,7 +378,7 @@ fn measure_with<K: DeltaKernel>(case: &Case) -> Result<Measurement, String> {
 fn set_viscosity_field(lat: &mut Lattice, shell: &Shell, c: Contrast) -> Result<(), String> {
     let d = lat.dims();
     let grid = Grid::new(d.nx, d.ny, d.nz, [true; 3]);
-    let mut field = ViscosityField::new(grid, &shell.mesh).with_half_width(c.half_width);
+    let mut field = ViscosityField::new(grid, &shell.mesh).with_contrast(&c);
     let mut mu = vec![0.0; grid.len()];
     field.update(&shell.markers(), c.mu_c, c.mu_a, &mut mu);
     let s = lat.try_s_nu_field_mut().map_err(|e| e.to_string())?;
@@ -435,6 +444,7 @@ pub fn ladder(full: bool) -> Vec<Case> {
                         viscosity_ratio: 1.0,
                         follow_rates: false,
                         heaviside_half_width: HEAVISIDE_HALF_WIDTH,
+                        heaviside_shift: 0.0,
                     });
                 }
             }

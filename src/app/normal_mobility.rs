@@ -72,6 +72,13 @@ pub struct ShellSpec {
         skip_serializing_if = "super::moment_radii::is_paper_half_width"
     )]
     pub heaviside_half_width: Real,
+    /// Where the viscosity jump sits ([`Case::heaviside_shift`]).
+    #[serde(default, skip_serializing_if = "is_zero")]
+    pub heaviside_shift: Real,
+}
+
+fn is_zero(v: &Real) -> bool {
+    *v == 0.0
 }
 
 fn cosine() -> KernelKind {
@@ -100,6 +107,7 @@ impl ShellSpec {
             viscosity_ratio: 1.0,
             follow_rates: false,
             heaviside_half_width: crate::viscosity::HEAVISIDE_HALF_WIDTH,
+            heaviside_shift: 0.0,
         }
     }
 
@@ -218,6 +226,7 @@ pub fn cases(shell: ShellSpec, load: Load) -> [Case; 2] {
         viscosity_ratio: shell.viscosity_ratio,
         follow_rates: shell.follow_rates,
         heaviside_half_width: shell.heaviside_half_width,
+        heaviside_shift: shell.heaviside_shift,
     })
 }
 
@@ -475,6 +484,7 @@ pub fn scale_run(dir: &Path) -> Result<ScaledTimeScales, String> {
         ShellSpec {
             follow_rates: ghost == crate::scene::GhostRates::Follow,
             heaviside_half_width: n.heaviside_half_width,
+            heaviside_shift: scene.viscosity_shift(),
             ..ShellSpec::new(a_m, c.mesh_level, kernel).with_fluid(n.tau, p.v)
         },
         Load::Normal,
