@@ -281,6 +281,62 @@ fn viscosity_field_of_a_sphere() {
     );
 }
 
+/// The Heaviside's half width w and shift s (`numerics.heaviside_half_width`,
+/// `numerics.viscosity_interface`): μ = μ_c + (μ_a − μ_c) H_w(d − s) about a level-4 sphere of
+/// radius 12.5, against the same formula of the analytic distance. Claim, as for the paper's
+/// field above: at every node μ is within sag · max H′ =
+/// sag/w of it (the inscribed mesh's distance error is at most its chordal sag), and clear of
+/// the band each node has its side's viscosity. Measured: 0.92–0.98 of sag/w over the four (w, s).
+#[test]
+fn viscosity_field_with_a_half_width_and_a_shift() {
+    use capsule_lbm::viscosity::heaviside_of_width;
+    let a = 12.5;
+    let g = Grid::new(40, 40, 40, [true, false, true]);
+    let mesh = Mesh::icosphere(4, a).unwrap();
+    let (mu_c, mu_a) = (5.0, 1.0);
+    let c = Vector3::new(19.3, 20.1, 19.7);
+    let x: Vec<_> = mesh.vertices.iter().map(|v| v + c).collect();
+    let sag = mesh
+        .triangles
+        .iter()
+        .map(|t| a - ((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0 - c).norm())
+        .fold(0.0, f64::max);
+    for (w, shift) in [(1.0, 0.0), (2.0, 0.492), (1.0, 0.492), (0.5, -0.3)] {
+        let mut field = ViscosityField::new(g, &mesh)
+            .with_half_width(w)
+            .with_shift(shift);
+        let mut mu = vec![0.0; g.len()];
+        field.update(&x, mu_c, mu_a, &mut mu);
+        let (mut worst, mut wrong_phase) = (0.0f64, 0usize);
+        for k in 0..g.nz {
+            for j in 0..g.ny {
+                for i in 0..g.nx {
+                    let n = g.index(i, j, k);
+                    let da = (Vector3::new(i as f64, j as f64, k as f64) - c).norm() - a;
+                    let exact = mu_c + (mu_a - mu_c) * heaviside_of_width(da - shift, w);
+                    worst = worst.max((mu[n] - exact).abs() / (mu_c - mu_a));
+                    let side = if da < 0.0 { mu_c } else { mu_a };
+                    if da.abs() > BAND + 0.1 && mu[n] != side {
+                        wrong_phase += 1;
+                    }
+                }
+            }
+        }
+        eprintln!(
+            "w {w} shift {shift}: mu err {worst:.3e} = {:.3} sag/w",
+            worst * w / sag
+        );
+        assert_eq!(
+            wrong_phase, 0,
+            "w {w}, shift {shift}: nodes beyond the band"
+        );
+        assert!(
+            worst <= sag / w * (1.0 + 1e-9),
+            "w {w}, shift {shift}: {worst}"
+        );
+    }
+}
+
 /// The bound behind `numerics.viscosity_rebuild`: the signed distance to a triangulated
 /// surface moves by at most the largest node displacement (every surface point is a convex
 /// combination of its triangle's nodes, so it moves by at most that much). A level-4 sphere of
