@@ -233,9 +233,7 @@ impl Capsule {
 /// The viscosity contrast: only built when V ≠ 1.
 #[derive(Clone, Debug)]
 struct ViscosityCoupling {
-    mu_c: Real,
-    mu_a: Real,
-    /// The Heaviside's half width and shift (eq. 2.9; the paper's 2 and 0).
+    /// μ_c, μ_a and the Heaviside's half width and shift (eqs. 2.9–2.10; the paper's 2 and 0).
     contrast: Contrast,
     s_outer: Real,
     mesh: Mesh,
@@ -281,8 +279,8 @@ pub struct Coupling {
 }
 
 impl Coupling {
-    /// `viscosity`: `Some` (μ_c, μ_a kinematic, lattice units, and the Heaviside's half width)
-    /// when the inner and outer viscosities differ; `mesh` gives the connectivity for the
+    /// `viscosity`: `Some` (μ_c, μ_a kinematic, lattice units, and the Heaviside's half width
+    /// and shift) when the inner and outer viscosities differ; `mesh` gives the connectivity for the
     /// signed distance.
     pub fn new(
         kernel: KernelChoice,
@@ -303,8 +301,6 @@ impl Coupling {
             stencils: ibm::Stencils::default(),
             stencil_key: None,
             visc: viscosity.map(|c| ViscosityCoupling {
-                mu_c: c.mu_c,
-                mu_a: c.mu_a,
                 contrast: c,
                 s_outer: rate_of_viscosity(c.mu_a),
                 mesh: mesh.clone(),
@@ -513,16 +509,17 @@ impl Coupling {
             v.field = Some(ViscosityField::new(g, &v.mesh).with_contrast(&v.contrast));
         }
         v.mu.clear();
-        v.mu.resize(w.len(), v.mu_a);
+        let Contrast { mu_c, mu_a, .. } = v.contrast;
+        v.mu.resize(w.len(), mu_a);
         let o = w.origin_vec();
         v.local.clear();
         v.local.extend(positions.iter().map(|x| x - o));
         let field = v.field.as_mut().expect("built above");
         match &mut v.tracker {
             Some(t) => {
-                field.update_tracked(t, w.origin, &v.local, positions, v.mu_c, v.mu_a, &mut v.mu)
+                field.update_tracked(t, w.origin, &v.local, positions, mu_c, mu_a, &mut v.mu)
             }
-            None => field.update(&v.local, v.mu_c, v.mu_a, &mut v.mu),
+            None => field.update(&v.local, mu_c, mu_a, &mut v.mu),
         }
         let mu = &v.mu;
         w.for_each(dims, |l, c| s_field[c] = rate_of_viscosity(mu[l]));
