@@ -124,7 +124,7 @@ pub struct Case {
     pub heaviside_shift: Real,
 }
 
-fn is_zero(v: &Real) -> bool {
+pub(crate) fn is_zero(v: &Real) -> bool {
     *v == 0.0
 }
 

@@ -73,12 +73,8 @@ pub struct ShellSpec {
     )]
     pub heaviside_half_width: Real,
     /// Where the viscosity jump sits ([`Case::heaviside_shift`]).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "super::moment_radii::is_zero")]
     pub heaviside_shift: Real,
-}
-
-fn is_zero(v: &Real) -> bool {
-    *v == 0.0
 }
 
 fn cosine() -> KernelKind {
