@@ -204,7 +204,7 @@ fn is_markers_str(v: &String) -> bool {
     v == "markers"
 }
 
-fn is_paper_half_width(v: &Real) -> bool {
+pub(crate) fn is_paper_half_width(v: &Real) -> bool {
     *v == crate::viscosity::HEAVISIDE_HALF_WIDTH
 }
 
@@ -224,7 +224,7 @@ fn is_none_str(v: &String) -> bool {
     v == "none"
 }
 
-fn is_zero(v: &Real) -> bool {
+pub(crate) fn is_zero(v: &Real) -> bool {
     *v == 0.0
 }
 

@@ -250,14 +250,7 @@ fn viscosity_field_of_a_sphere() {
                 }
             }
         }
-        sag = sag.max(
-            mesh.triangles
-                .iter()
-                .map(|t| {
-                    a - ((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0 - c).norm()
-                })
-                .fold(0.0, f64::max),
-        );
+        sag = sag.max(chordal_sag(&mesh, &x, c, a));
     }
     // The inscribed level-4 mesh lies inside the sphere by at most its chordal sag.
     eprintln!("distance err {worst_d:.3e} mu err {worst_mu:.3e} wrong {wrong_phase} sag {sag:.3e}");
@@ -281,6 +274,15 @@ fn viscosity_field_of_a_sphere() {
     );
 }
 
+/// How far the inscribed mesh at `x` lies inside the sphere of radius `a` about `c`: the
+/// largest gap at a triangle's centroid.
+fn chordal_sag(mesh: &Mesh, x: &[Vector3<f64>], c: Vector3<f64>, a: f64) -> f64 {
+    mesh.triangles
+        .iter()
+        .map(|t| a - ((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0 - c).norm())
+        .fold(0.0, f64::max)
+}
+
 /// The Heaviside's half width w and shift s (`numerics.heaviside_half_width`,
 /// `numerics.viscosity_interface`): μ = μ_c + (μ_a − μ_c) H_w(d − s) about a level-4 sphere of
 /// radius 12.5, against the same formula of the analytic distance. Claim, as for the paper's
@@ -296,11 +298,7 @@ fn viscosity_field_with_a_half_width_and_a_shift() {
     let (mu_c, mu_a) = (5.0, 1.0);
     let c = Vector3::new(19.3, 20.1, 19.7);
     let x: Vec<_> = mesh.vertices.iter().map(|v| v + c).collect();
-    let sag = mesh
-        .triangles
-        .iter()
-        .map(|t| a - ((x[t[0] as usize] + x[t[1] as usize] + x[t[2] as usize]) / 3.0 - c).norm())
-        .fold(0.0, f64::max);
+    let sag = chordal_sag(&mesh, &x, c, a);
     for (w, shift) in [(1.0, 0.0), (2.0, 0.492), (1.0, 0.492), (0.5, -0.3)] {
         let mut field = ViscosityField::new(g, &mesh)
             .with_half_width(w)

@@ -22,6 +22,27 @@ use capsule_lbm::lbm::{
 use capsule_lbm::report::plot::{Plot, Series};
 use capsule_lbm::viscosity::heaviside;
 
+/// The Couette column of `ny` nodes between walls at ∓k·ny/2, τ = `tau1` outside the field,
+/// with the viscosity μ(y) of the nodes' centres as its relaxation-rate field.
+fn layered_lattice(
+    ny: usize,
+    k: f64,
+    tau1: f64,
+    precision: Precision,
+    mu: &dyn Fn(f64) -> f64,
+) -> Lattice {
+    let dims = Dims::new(1, ny, 1);
+    let mut p = LatticeParams::new(dims, tau1, Boundary::shear(k, ny));
+    p.precision = precision;
+    let mut lat = Lattice::new(p).unwrap();
+    let field = lat.s_nu_field_mut();
+    for y in 0..ny {
+        field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
+    }
+    lat.check_rate_field().unwrap();
+    lat
+}
+
 #[test]
 fn layered_couette_sharp_and_smoothed() {
     let ny = 32;
@@ -46,16 +67,7 @@ fn layered_couette_sharp_and_smoothed() {
             ("sharp", &mu_sharp as &dyn Fn(f64) -> f64),
             ("smoothed", &mu_smooth),
         ] {
-            let dims = Dims::new(1, ny, 1);
-            let mut lat =
-                Lattice::new(LatticeParams::new(dims, tau1, Boundary::shear(k, ny))).unwrap();
-            {
-                let field = lat.s_nu_field_mut();
-                for y in 0..ny {
-                    field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
-                }
-            }
-            lat.check_rate_field().unwrap();
+            let mut lat = layered_lattice(ny, k, tau1, Precision::F64, mu);
             let (steps, change) = run_to_steady(&mut lat, 1000, 1e-15, 1_000_000);
             assert!(
                 change < 1e-15,
@@ -150,15 +162,7 @@ fn layered_couette_smoothing_costs_first_order_in_the_half_width() {
                 let y0 = 0.5 * h + phi;
                 let mu_sharp = |y: f64| if y < y0 { mu1 } else { mu2 };
                 let mu = |y: f64| mu1 + (mu2 - mu1) * heaviside_of_width(y - y0, w);
-                let dims = Dims::new(1, ny, 1);
-                let mut lat =
-                    Lattice::new(LatticeParams::new(dims, tau1, Boundary::shear(k, ny))).unwrap();
-                {
-                    let field = lat.s_nu_field_mut();
-                    for y in 0..ny {
-                        field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
-                    }
-                }
+                let mut lat = layered_lattice(ny, k, tau1, Precision::F64, &mu);
                 let (steps, change) = run_to_steady(&mut lat, 1000, 1e-15, 1_000_000);
                 assert!(
                     change < 1e-15,
@@ -206,14 +210,7 @@ fn layered_couette_in_f32_storage() {
     for ratio in [0.2, 10.0] {
         let mu = |y: f64| if y < 0.5 * h { mu1 } else { ratio * mu1 };
         let profile = |precision| {
-            let dims = Dims::new(1, ny, 1);
-            let mut p = LatticeParams::new(dims, tau1, Boundary::shear(k, ny));
-            p.precision = precision;
-            let mut lat = Lattice::new(p).unwrap();
-            let field = lat.s_nu_field_mut();
-            for y in 0..ny {
-                field[dims.cell(0, y, 0)] = rate_of_viscosity(mu(node_y(y)));
-            }
+            let mut lat = layered_lattice(ny, k, tau1, precision, &mu);
             // The f64 run reaches 1e-15 (above); f32 stalls at its rounding: fixed step count,
             // 3x what the f64 run needs at ratio 10.
             for _ in 0..300_000 {

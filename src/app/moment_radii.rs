@@ -115,25 +115,17 @@ pub struct Case {
     /// capsule run's `numerics.heaviside_half_width`.
     #[serde(
         default = "paper_half_width",
-        skip_serializing_if = "is_paper_half_width"
+        skip_serializing_if = "crate::scene::is_paper_half_width"
     )]
     pub heaviside_half_width: Real,
     /// Where the viscosity jump sits, as a capsule run's resolved
     /// `numerics.viscosity_interface` (signed distance from the markers; the paper's 0).
-    #[serde(default, skip_serializing_if = "is_zero")]
+    #[serde(default, skip_serializing_if = "crate::scene::is_zero")]
     pub heaviside_shift: Real,
-}
-
-pub(crate) fn is_zero(v: &Real) -> bool {
-    *v == 0.0
 }
 
 pub(crate) fn paper_half_width() -> Real {
     HEAVISIDE_HALF_WIDTH
-}
-
-pub(crate) fn is_paper_half_width(w: &Real) -> bool {
-    *w == HEAVISIDE_HALF_WIDTH
 }
 
 fn unit_ratio() -> Real {

@@ -69,11 +69,11 @@ pub struct ShellSpec {
     /// Half width of the viscosity field's Heaviside ([`Case::heaviside_half_width`]).
     #[serde(
         default = "super::moment_radii::paper_half_width",
-        skip_serializing_if = "super::moment_radii::is_paper_half_width"
+        skip_serializing_if = "crate::scene::is_paper_half_width"
     )]
     pub heaviside_half_width: Real,
     /// Where the viscosity jump sits ([`Case::heaviside_shift`]).
-    #[serde(default, skip_serializing_if = "super::moment_radii::is_zero")]
+    #[serde(default, skip_serializing_if = "crate::scene::is_zero")]
     pub heaviside_shift: Real,
 }
 
