@@ -154,10 +154,12 @@ pub struct NumericsSection {
     /// Range [0, 1]. Written to the resolved scene only when non-zero.
     #[serde(skip_serializing_if = "is_zero")]
     pub viscosity_rebuild: Real,
-    /// Population storage: `f64` (default) or `f32` (the deviation from the rest equilibrium
+    /// Population storage: `f64` (default), `f32` (the deviation from the rest equilibrium
     /// in 4 bytes, f64 arithmetic; half the memory traffic of the lattice step, see the
-    /// README for its speed and what it moves in D, θ). Written to the resolved scene only
-    /// when not the default, so f64 scenes keep their checkpoint key.
+    /// README for its speed and what it moves in D, θ) or `f32_math` (the same storage with
+    /// the collision computed in f32 on the deviations, as the lbmpy peer's float32). Written
+    /// to the resolved scene only when not the default, so f64 scenes keep their checkpoint
+    /// key.
     #[serde(skip_serializing_if = "is_default_precision")]
     pub precision: String,
     /// Streaming through memory: `in_place` (default, one population array, the AA pattern)
@@ -234,6 +236,7 @@ impl NumericsSection {
     pub fn lattice_storage(&self) -> (Precision, StreamPattern) {
         let precision = match self.precision.as_str() {
             "f32" => Precision::F32,
+            "f32_math" => Precision::F32Math,
             _ => Precision::F64,
         };
         let stream = match self.stream.as_str() {
@@ -634,11 +637,11 @@ impl Scene {
             }
             Some(_) => {}
         }
-        if !matches!(n.precision.as_str(), "f64" | "f32") {
+        if !matches!(n.precision.as_str(), "f64" | "f32" | "f32_math") {
             return Err(SceneError::Field {
                 field: "numerics.precision".into(),
                 value: n.precision.clone(),
-                bound: "must be `f64` or `f32`".into(),
+                bound: "must be `f64`, `f32` or `f32_math`".into(),
             });
         }
         if !matches!(n.stream.as_str(), "in_place" | "two_array") {

@@ -1,7 +1,8 @@
 //! Determinism and sweep equivalence. (1) The fast passes (vector lanes, streaming fused with
 //! the collision, rows in parallel; in place with the AA pattern or with two arrays; f64 or
 //! f32 storage) give bitwise the same logical state as the plain reference step (one cell at a
-//! time with the scalar kernel, through the same storage), after every step (so on both
+//! time with the scalar kernel, through the same storage and arithmetic: f64, f32 storage with
+//! f64 arithmetic, or f32 arithmetic on the f32 deviations), after every step (so on both
 //! parities of the in-place pattern), for both forcing schemes, with and without the force and
 //! viscosity fields (the field also with the MRT's ghost rates following it), with moving
 //! walls and periodic y. (2) One and two threads give bitwise
@@ -11,11 +12,13 @@
 use crate::lbm_conservation::{random_box_rates, random_box_stored};
 use capsule_lbm::lbm::{Boundary, Dims, Forcing, Lattice, Precision, StreamPattern};
 
-const STORAGES: [(Precision, StreamPattern); 4] = [
+const STORAGES: [(Precision, StreamPattern); 6] = [
     (Precision::F64, StreamPattern::InPlace),
     (Precision::F64, StreamPattern::TwoArray),
     (Precision::F32, StreamPattern::InPlace),
     (Precision::F32, StreamPattern::TwoArray),
+    (Precision::F32Math, StreamPattern::InPlace),
+    (Precision::F32Math, StreamPattern::TwoArray),
 ];
 
 fn same_bits(a: &Lattice, b: &Lattice) -> bool {
@@ -41,9 +44,10 @@ fn sweep_matches_reference(make: impl Fn() -> Lattice) -> bool {
 
 #[test]
 fn fast_sweep_equals_reference_step_bitwise() {
-    // Row lengths: the vector path's last chunk overlaps the one before by 1, 3, 2 and 0 lanes
-    // (nx = 23, 25, 10, 8); nx = 5 is shorter than two chunks and goes through the scalar kernel.
-    for dims in [23, 25, 10, 8, 5].map(|nx| Dims::new(nx, 9, 5)) {
+    // Row lengths: the 4-wide vector path's last chunk overlaps the one before by 1, 3, 2 and 0
+    // lanes (nx = 23, 25, 10, 8); nx = 5 is shorter than two chunks and goes through the scalar
+    // kernel. The 8-wide f32 kernel: 7, 1, 0 lanes (nx = 23, 25, 16), scalar at nx < 16.
+    for dims in [23, 25, 10, 8, 5, 16].map(|nx| Dims::new(nx, 9, 5)) {
         fast_sweep_equals_reference_step_at(dims);
     }
 }
@@ -87,7 +91,7 @@ fn in_place_and_two_array_streaming_give_the_same_bits() {
     // Rows shorter than two vector chunks take the scalar kernel only: cover both (nx = 5 and
     // 23) and an odd and even number of steps.
     for dims in [Dims::new(23, 9, 5), Dims::new(5, 6, 4)] {
-        for precision in [Precision::F64, Precision::F32] {
+        for precision in [Precision::F64, Precision::F32, Precision::F32Math] {
             let make = |stream| {
                 random_box_stored(
                     dims,
@@ -144,6 +148,7 @@ fn one_and_two_threads_are_bitwise_identical() {
         (20, Precision::F64),
         (21, Precision::F64),
         (21, Precision::F32),
+        (21, Precision::F32Math),
     ] {
         let (a, b) = (run(1, steps, precision), run(2, steps, precision));
         assert!(
@@ -173,6 +178,11 @@ fn force_free_rows_are_swept_bitwise_like_the_reference() {
         (
             Forcing::LallemandLuo,
             Precision::F32,
+            StreamPattern::InPlace,
+        ),
+        (
+            Forcing::LallemandLuo,
+            Precision::F32Math,
             StreamPattern::InPlace,
         ),
     ] {

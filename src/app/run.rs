@@ -72,7 +72,7 @@ pub fn storage_of(scene: &Scene) -> crate::app::resources::Storage {
         },
         bytes_per_value: match precision {
             Precision::F64 => 8,
-            Precision::F32 => 4,
+            Precision::F32 | Precision::F32Math => 4,
         },
     }
 }
@@ -192,21 +192,29 @@ pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {
     drive(sim, ts, samples, secs, out, opts)
 }
 
-/// A checkpoint written with the other `numerics.precision` (its key is the scene's with the
-/// precision flipped) is refused by name: the key alone would only say "a different scene".
+/// A checkpoint written with another `numerics.precision` (its key is the scene's with the
+/// precision changed) is refused by name: the key alone would only say "a different scene".
 fn other_precision(scene: &Scene, ck: &Path) -> Option<String> {
     let found = checkpoint::peek(ck).ok()?.scene_key;
-    let mut other = scene.clone();
-    let this = scene.numerics.precision.clone();
-    other.numerics.precision = if this == "f32" { "f64" } else { "f32" }.into();
-    (found != key_of(scene) && found == key_of(&other)).then(|| {
-        format!(
-            "{} was written with numerics.precision = \"{}\" and this scene has \"{this}\"; \
-             a checkpoint resumes only with the precision that wrote it",
-            ck.display(),
-            other.numerics.precision
-        )
-    })
+    if found == key_of(scene) {
+        return None;
+    }
+    let this = &scene.numerics.precision;
+    ["f64", "f32", "f32_math"]
+        .into_iter()
+        .filter(|p| p != this)
+        .find(|p| {
+            let mut other = scene.clone();
+            other.numerics.precision = (*p).into();
+            found == key_of(&other)
+        })
+        .map(|p| {
+            format!(
+                "{} was written with numerics.precision = \"{p}\" and this scene has \"{this}\"; \
+                 a checkpoint resumes only with the precision that wrote it",
+                ck.display(),
+            )
+        })
 }
 
 /// `resume` of a run killed before its first checkpoint (or of a scene without

@@ -1,12 +1,14 @@
-//! Fixed-width lanes of f64: the collision kernel is written once over a `Lane` and runs on
-//! one cell (`Real`) or on `L` consecutive cells of a row (`Lanes<L>`), which LLVM maps to the
-//! machine's vector unit. Each lane does exactly the scalar arithmetic, in the same order, so a
-//! cell's result does not depend on whether it went through the scalar or the vector path.
+//! Fixed-width lanes: the collision kernel is written once over a `Lane` and runs on one cell
+//! (`Real`, or `f32` for `Precision::F32Math`) or on `L` consecutive cells of a row
+//! (`Lanes<L>` of f64, `Lanes32<L>` of f32), which LLVM maps to the machine's vector unit.
+//! Each lane does exactly the scalar arithmetic, in the same order, so a cell's result does
+//! not depend on whether it went through the scalar or the vector path.
 
 use crate::Real;
 use std::ops::{Add, Mul, Neg, Sub};
 
-/// The arithmetic the collision kernel needs.
+/// The arithmetic the collision kernel needs. Constants and rates come in as f64 and are
+/// rounded once to the lane's type by `splat`.
 pub(crate) trait Lane:
     Copy + Add<Output = Self> + Sub<Output = Self> + Mul<Output = Self> + Neg<Output = Self>
 {
@@ -25,72 +27,97 @@ impl Lane for Real {
     }
 }
 
-/// `L` cells side by side.
-#[derive(Clone, Copy, Debug, PartialEq)]
-#[repr(C, align(64))]
-pub(crate) struct Lanes<const L: usize>(pub [Real; L]);
-
-impl<const L: usize> Lanes<L> {
-    /// Loads `L` values from `p`.
-    ///
-    /// # Safety
-    /// `p..p+L` must be readable.
+impl Lane for f32 {
     #[inline(always)]
-    pub(crate) unsafe fn load_ptr(p: *const Real) -> Self {
-        Lanes(std::ptr::read_unaligned(p as *const [Real; L]))
+    fn splat(v: Real) -> Self {
+        v as f32
     }
-    /// Stores the `L` values at `p`.
-    ///
-    /// # Safety
-    /// `p..p+L` must be writable and not aliased.
     #[inline(always)]
-    pub(crate) unsafe fn store_ptr(self, p: *mut Real) {
-        std::ptr::write_unaligned(p as *mut [Real; L], self.0)
+    fn recip(self) -> Self {
+        1.0 / self
     }
 }
 
-macro_rules! lane_op {
-    ($tr:ident, $f:ident, $op:tt) => {
-        impl<const L: usize> $tr for Lanes<L> {
+/// `$name<L>`: `L` cells side by side, each an `$e`.
+macro_rules! lanes_type {
+    ($(#[$doc:meta])* $name:ident, $e:ty) => {
+        $(#[$doc])*
+        #[derive(Clone, Copy, Debug, PartialEq)]
+        #[repr(C, align(64))]
+        pub(crate) struct $name<const L: usize>(pub [$e; L]);
+
+        impl<const L: usize> $name<L> {
+            /// Loads `L` values from `p`.
+            ///
+            /// # Safety
+            /// `p..p+L` must be readable.
+            #[inline(always)]
+            pub(crate) unsafe fn load_ptr(p: *const $e) -> Self {
+                $name(std::ptr::read_unaligned(p as *const [$e; L]))
+            }
+            /// Stores the `L` values at `p`.
+            ///
+            /// # Safety
+            /// `p..p+L` must be writable and not aliased.
+            #[inline(always)]
+            pub(crate) unsafe fn store_ptr(self, p: *mut $e) {
+                std::ptr::write_unaligned(p as *mut [$e; L], self.0)
+            }
+        }
+
+        lanes_type!(@op $name, $e, Add, add, +);
+        lanes_type!(@op $name, $e, Sub, sub, -);
+        lanes_type!(@op $name, $e, Mul, mul, *);
+
+        impl<const L: usize> Neg for $name<L> {
+            type Output = Self;
+            #[inline(always)]
+            fn neg(self) -> Self {
+                let mut r = [0.0; L];
+                for k in 0..L {
+                    r[k] = -self.0[k];
+                }
+                $name(r)
+            }
+        }
+
+        impl<const L: usize> Lane for $name<L> {
+            #[inline(always)]
+            fn splat(v: Real) -> Self {
+                $name([<$e as Lane>::splat(v); L])
+            }
+            #[inline(always)]
+            fn recip(self) -> Self {
+                let mut r = [0.0; L];
+                for k in 0..L {
+                    r[k] = 1.0 / self.0[k];
+                }
+                $name(r)
+            }
+        }
+    };
+    (@op $name:ident, $e:ty, $tr:ident, $f:ident, $op:tt) => {
+        impl<const L: usize> $tr for $name<L> {
             type Output = Self;
             #[inline(always)]
             fn $f(self, o: Self) -> Self {
-                let mut r = [0.0; L];
+                let mut r: [$e; L] = [0.0; L];
                 for k in 0..L {
                     r[k] = self.0[k] $op o.0[k];
                 }
-                Lanes(r)
+                $name(r)
             }
         }
     };
 }
-lane_op!(Add, add, +);
-lane_op!(Sub, sub, -);
-lane_op!(Mul, mul, *);
 
-impl<const L: usize> Neg for Lanes<L> {
-    type Output = Self;
-    #[inline(always)]
-    fn neg(self) -> Self {
-        let mut r = [0.0; L];
-        for k in 0..L {
-            r[k] = -self.0[k];
-        }
-        Lanes(r)
-    }
-}
-
-impl<const L: usize> Lane for Lanes<L> {
-    #[inline(always)]
-    fn splat(v: Real) -> Self {
-        Lanes([v; L])
-    }
-    #[inline(always)]
-    fn recip(self) -> Self {
-        let mut r = [0.0; L];
-        for k in 0..L {
-            r[k] = 1.0 / self.0[k];
-        }
-        Lanes(r)
-    }
-}
+lanes_type!(
+    /// `L` f64 cells side by side.
+    Lanes,
+    Real
+);
+lanes_type!(
+    /// `L` f32 cells side by side (the f32-arithmetic kernel).
+    Lanes32,
+    f32
+);

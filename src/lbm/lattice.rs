@@ -73,7 +73,7 @@ impl Lattice {
             s_nu: 1.0 / params.tau,
             storage: Storage::new(
                 params.dims,
-                params.precision == Precision::F32,
+                params.precision != Precision::F64,
                 params.stream == StreamPattern::TwoArray,
             )?,
             swapped: false,
@@ -577,15 +577,15 @@ impl Lattice {
             force_rows,
             field_rows: s_nu_rows,
         };
-        fn step_in<T: stream_collide::Passes>(
+        fn step_in<K: stream_collide::Passes>(
             inp: &Inputs,
-            a: &mut Pops<T>,
-            b: &mut Option<Pops<T>>,
+            a: &mut Pops<K::Elem>,
+            b: &mut Option<Pops<K::Elem>>,
             swapped: &mut bool,
         ) {
             match b {
                 Some(b) => {
-                    stream_collide::two_array(inp, a.get(), b.get_mut());
+                    stream_collide::two_array::<K>(inp, a.get(), b.get_mut());
                     std::mem::swap(a, b);
                 }
                 None => {
@@ -594,28 +594,35 @@ impl Lattice {
                     } else {
                         Pass::Neighbour
                     };
-                    stream_collide::in_place(inp, pass, a.get_mut());
+                    stream_collide::in_place::<K>(inp, pass, a.get_mut());
                     *swapped = !*swapped;
                 }
             }
         }
+        use stream_collide::{Narrow, NarrowMath, Wide};
         match storage {
-            Storage::F64(a, b) => step_in(&inp, a, b, swapped),
-            Storage::F32(a, b) => step_in(&inp, a, b, swapped),
+            Storage::F64(a, b) => step_in::<Wide>(&inp, a, b, swapped),
+            Storage::F32(a, b) if params.precision == Precision::F32Math => {
+                step_in::<NarrowMath>(&inp, a, b, swapped)
+            }
+            Storage::F32(a, b) => step_in::<Narrow>(&inp, a, b, swapped),
         }
         self.time += 1;
     }
 
     /// A plain reference step: one cell at a time with `Lattice::pre_collision` and the
     /// scalar kernel, into a fresh logical state. The fast passes are tested against it.
+    ///
+    /// With `Precision::F32Math` the cell is the stored deviations (plus the walls' terms in
+    /// f32) collided in f32 by the same kernel, and the new state is set as stored values.
     pub fn step_reference(&mut self) {
         let d = self.params.dims;
+        let math32 = self.params.precision == Precision::F32Math;
         let mut next = vec![0.0; Q * self.stride];
         for z in 0..d.nz {
             for y in 0..d.ny {
                 for x in 0..d.nx {
                     let c = d.cell(x, y, z);
-                    let mut f = self.pre_collision(x, y, z);
                     let force = self
                         .force
                         .as_ref()
@@ -623,15 +630,46 @@ impl Lattice {
                     let s = self.s_nu_field.as_ref().map_or(self.s_nu, |v| v[c]);
                     let field = self.s_nu_field.is_some();
                     let (rates, forcing) = (&self.params.rates, self.params.forcing);
-                    mrt::collide_cell_in(&mut f, force, s, field, rates, forcing);
+                    let f: [Real; Q] = if math32 {
+                        let mut g = self.pre_collision_deviations(x, y, z);
+                        let (force, s) = (force.map(|v| v as f32), s as f32);
+                        mrt::collide_cell_in(&mut g, force, s, field, rates, forcing, true);
+                        g.map(Real::from)
+                    } else {
+                        let mut f = self.pre_collision(x, y, z);
+                        mrt::collide_cell_in(&mut f, force, s, field, rates, forcing, false);
+                        f
+                    };
                     for i in 0..Q {
                         next[self.idx(i, c)] = f[i];
                     }
                 }
             }
         }
-        self.set_populations(&next)
-            .expect("the reference state has the lattice's length");
+        if math32 {
+            self.set_stored_populations(&next)
+        } else {
+            self.set_populations(&next)
+        }
+        .expect("the reference state has the lattice's length");
         self.time += 1;
+    }
+
+    /// The pre-collision deviations f − w of node (x, y, z) as the f32 kernel sees them: the
+    /// stored values plus the walls' terms rounded to f32 (f32 storage only).
+    fn pre_collision_deviations(&self, x: usize, y: usize, z: usize) -> [f32; Q] {
+        let Storage::F32(a, _) = &self.storage else {
+            unreachable!("deviations are stored only in f32")
+        };
+        let (rs, nx) = (self.row_sources(y, z), self.params.dims.nx);
+        let c = self.params.dims.cell(x, y, z);
+        std::array::from_fn(|i| {
+            let k = if self.swapped {
+                self.idx(OPP[i], c)
+            } else {
+                rs.at(i, x, nx)
+            };
+            a.get()[k] + rs.corr[i] as f32
+        })
     }
 }

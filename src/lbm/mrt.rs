@@ -147,6 +147,13 @@ pub(crate) fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
 /// Moments are formed from the sparse rows of **M** and the increments mapped back with
 /// M⁻¹ = Mᵀ diag(1/‖row‖²); `collide_naive` does the same with the full matrices and a test
 /// holds the two together.
+///
+/// With `dev` the 19 values are the deviations g_i = f_i − w_i from the rest equilibrium
+/// (ρ₀ = 1) and so is the result. The collision is the same map: the rest state is an
+/// equilibrium, so its moments cancel from every m − m_eq except where m_eq is not linear in
+/// the density, which is only through 1/ρ, taken as 1/(1 + Σg). Nothing of the size of w_i is
+/// ever formed, so an f32 kernel keeps its digits for what varies at low Mach. `dev` is a
+/// constant of each caller (the kernel's), so the branch folds.
 #[inline(always)]
 #[allow(non_snake_case)]
 pub(crate) fn collide<T: Lane, const GUO: bool>(
@@ -155,6 +162,7 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(
     s_nu: T,
     [s_q, s_m]: [T; 2],
     r: &Rates,
+    dev: bool,
 ) {
     let s = T::splat;
     // Partial sums shared by several moments.
@@ -206,7 +214,13 @@ pub(crate) fn collide<T: Lane, const GUO: bool>(
     let jpx = jx + half * Fx;
     let jpy = jy + half * Fy;
     let jpz = jz + half * Fz;
-    let inv_rho = rho.recip();
+    // ρ of the 1/ρ terms (the equilibria's linear terms take Σ of what came in: with `dev`
+    // that is ρ − 1, against the rest state's own e and ε).
+    let inv_rho = if dev {
+        (s(1.0) + rho).recip()
+    } else {
+        rho.recip()
+    };
     let jpx2 = jpx * jpx;
     let jpy2 = jpy * jpy;
     let jpz2 = jpz * jpz;
@@ -340,22 +354,24 @@ pub(crate) fn collide_cell(
     rates: &Rates,
     forcing: Forcing,
 ) {
-    collide_cell_in(f, force, s_nu, true, rates, forcing)
+    collide_cell_in(f, force, s_nu, true, rates, forcing, false)
 }
 
-/// [`collide_cell`] in a lattice with (`field`) or without a viscosity field.
-pub(crate) fn collide_cell_in(
-    f: &mut [Real; Q],
-    force: [Real; 3],
-    s_nu: Real,
+/// [`collide_cell`] in a lattice with (`field`) or without a viscosity field, in f64 on f, or
+/// with `dev` on the deviations f − w in the lane type `T` (f32 for `Precision::F32Math`).
+pub(crate) fn collide_cell_in<T: Lane>(
+    f: &mut [T; Q],
+    force: [T; 3],
+    s_nu: T,
     field: bool,
     rates: &Rates,
     forcing: Forcing,
+    dev: bool,
 ) {
     let ghost = ghost_rates(rates, s_nu, field);
     match forcing {
-        Forcing::LallemandLuo => collide::<Real, false>(f, force, s_nu, ghost, rates),
-        Forcing::Guo => collide::<Real, true>(f, force, s_nu, ghost, rates),
+        Forcing::LallemandLuo => collide::<T, false>(f, force, s_nu, ghost, rates, dev),
+        Forcing::Guo => collide::<T, true>(f, force, s_nu, ghost, rates, dev),
     }
 }
 
@@ -451,6 +467,40 @@ mod tests {
                 );
             }
         }
+    }
+
+    /// The deviation form (`dev`) is the same collision: on g = f − w it gives f* − w, to the
+    /// round-off of subtracting w (measured 5.6e-17 in f64, one ulp of f ≈ 1/3; bound four ulp);
+    /// in f32 on the f32-rounded g, within f32's rounding at g's size (|g| ≲ 0.02 here, f32 ulp
+    /// 1.9e-9; measured 7.5e-10, bound two ulp).
+    #[test]
+    fn deviation_form_is_the_same_collision() {
+        use super::super::d3q19::W;
+        let (mut worst64, mut worst32) = (0.0_f64, 0.0_f64);
+        for (seed, forcing, field) in [
+            (5, Forcing::LallemandLuo, false),
+            (6, Forcing::Guo, false),
+            (7, Forcing::LallemandLuo, true),
+            (8, Forcing::Guo, true),
+        ] {
+            let f0 = random_cell(seed);
+            let force = [1e-3, -2e-3, 5e-4];
+            let rates = Rates::PAPER.following(1.0 / 0.8);
+            let s = 1.0 / 1.3;
+            let mut f = f0;
+            collide_cell_in(&mut f, force, s, field, &rates, forcing, false);
+            let mut g: [Real; Q] = std::array::from_fn(|i| f0[i] - W[i]);
+            collide_cell_in(&mut g, force, s, field, &rates, forcing, true);
+            let mut g32: [f32; Q] = std::array::from_fn(|i| (f0[i] - W[i]) as f32);
+            let force32 = force.map(|v| v as f32);
+            collide_cell_in(&mut g32, force32, s as f32, field, &rates, forcing, true);
+            for i in 0..Q {
+                worst64 = worst64.max((g[i] + W[i] - f[i]).abs());
+                worst32 = worst32.max((g32[i] as Real + W[i] - f[i]).abs());
+            }
+        }
+        assert!(worst64 < 2.2e-16, "f64 deviation form off by {worst64:e}");
+        assert!(worst32 < 3.8e-9, "f32 deviation form off by {worst32:e}");
     }
 
     #[test]

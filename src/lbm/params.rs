@@ -85,14 +85,22 @@ pub enum Precision {
     /// 4 bytes per population, the deviation f − w_i ρ₀ from the rest equilibrium (ρ₀ = 1), so
     /// the f32 digits go to what varies at low Mach; all arithmetic stays f64 in registers.
     F32,
+    /// The storage of [`Precision::F32`] with the collision's arithmetic in f32 as well, on the
+    /// deviations themselves (`mrt::collide` with `dev`), 8 cells per AVX2 register instead of
+    /// 4: the peer's float32 (lbmpy computes in its storage type). A departure from issue 12's
+    /// "arithmetic in f64", for speed where the sweep is bound by the cores; what it moves is
+    /// measured in the README. Everything outside the sweep (moments, velocity, checkpoints)
+    /// still widens to f64.
+    F32Math,
 }
 
 impl Precision {
-    /// The name in scenes, summaries and benchmark labels: `f64` or `f32`.
+    /// The name in scenes, summaries and benchmark labels: `f64`, `f32` or `f32_math`.
     pub fn name(self) -> &'static str {
         match self {
             Precision::F64 => "f64",
             Precision::F32 => "f32",
+            Precision::F32Math => "f32_math",
         }
     }
 }

@@ -3,13 +3,8 @@
 //! and how a stream pattern arranges it in these arrays are in [`super::lattice`].
 
 use super::d3q19::Q;
-use super::lanes::Lanes;
 use super::params::{Dims, LbmError};
 use crate::Real;
-
-/// Cells per vector chunk of the stream-collide passes (4 f64 = one AVX2 register; measured
-/// faster than 8 here, which spills more of the kernel's ~60 live values).
-pub(crate) const LANES: usize = 4;
 
 /// Distance between populations in the arrays: the cell count rounded up to 8, plus a row and
 /// 72 values, which puts consecutive populations on different 4 KiB offsets (the C reference
@@ -29,16 +24,6 @@ pub(crate) trait Stored: Copy + Default + Send + Sync + 'static {
     fn raw(v: Self) -> Real;
     /// The inverse of [`Stored::raw`] on values it produced.
     fn from_raw(v: Real) -> Self;
-    /// [`Stored::load`] of `LANES` consecutive values.
-    ///
-    /// # Safety
-    /// `p..p+LANES` must be readable.
-    unsafe fn load_lanes(p: *const Self, w: Real) -> Lanes<LANES>;
-    /// [`Stored::store`] of `LANES` consecutive values.
-    ///
-    /// # Safety
-    /// `p..p+LANES` must be writable and not accessed by anyone else meanwhile.
-    unsafe fn store_lanes(v: Lanes<LANES>, p: *mut Self, w: Real);
 }
 
 impl Stored for f64 {
@@ -56,16 +41,6 @@ impl Stored for f64 {
     fn from_raw(v: Real) -> f64 {
         v
     }
-    #[inline(always)]
-    unsafe fn load_lanes(p: *const f64, _: Real) -> Lanes<LANES> {
-        // SAFETY: forwarded from the caller.
-        unsafe { Lanes::load_ptr(p) }
-    }
-    #[inline(always)]
-    unsafe fn store_lanes(v: Lanes<LANES>, p: *mut f64, _: Real) {
-        // SAFETY: forwarded from the caller.
-        unsafe { v.store_ptr(p) }
-    }
 }
 
 impl Stored for f32 {
@@ -82,18 +57,6 @@ impl Stored for f32 {
     }
     fn from_raw(v: Real) -> f32 {
         v as f32
-    }
-    #[inline(always)]
-    unsafe fn load_lanes(p: *const f32, w: Real) -> Lanes<LANES> {
-        // SAFETY: forwarded from the caller.
-        let a = unsafe { std::ptr::read_unaligned(p as *const [f32; LANES]) };
-        Lanes(std::array::from_fn(|k| a[k] as Real + w))
-    }
-    #[inline(always)]
-    unsafe fn store_lanes(v: Lanes<LANES>, p: *mut f32, w: Real) {
-        let a: [f32; LANES] = std::array::from_fn(|k| (v.0[k] - w) as f32);
-        // SAFETY: forwarded from the caller.
-        unsafe { std::ptr::write_unaligned(p as *mut [f32; LANES], a) }
     }
 }
 

@@ -20,19 +20,20 @@
 //! This is the AA pattern of Bailey et al. (2009), with the walls' slots placed so that
 //! both passes keep "one cell, its own slots".
 //!
-//! Inside a row the cells go `LANES` at a time through the lane-generic kernel (same
+//! Inside a row the cells go `WIDTH` at a time through the lane-generic kernel (same
 //! arithmetic per lane as the scalar kernel), the first and last chunk loading and storing
 //! their wrapping slots (the periodic x faces) one lane at a time; rows shorter than two
 //! chunks go one cell at a time through the scalar kernel. The force field and viscosity field are
-//! compile-time options, so a run without them does not pay for them; so is the storage type
-//! (`Stored`: f64, or f32 deviations loaded to f64 before the kernel).
+//! compile-time options, so a run without them does not pay for them; so is the [`Kernel`]: f64
+//! populations, f32 deviations loaded to f64 before the kernel, or f32 deviations collided in
+//! f32 (`Precision::F32Math`).
 
 use super::d3q19::{OPP, Q, W};
-use super::lanes::{Lane, Lanes};
+use super::lanes::{Lane, Lanes, Lanes32};
 use super::mrt::{collide, ghost_rates, Forcing, Rates};
 use super::params::LatticeParams;
 use super::rows::RowSources;
-use super::storage::{Stored, LANES};
+use super::storage::Stored;
 use crate::Real;
 use rayon::prelude::*;
 
@@ -68,44 +69,210 @@ pub(crate) struct Ptr<T>(*mut T);
 unsafe impl<T> Send for Ptr<T> {}
 unsafe impl<T> Sync for Ptr<T> {}
 
-/// Two-array pass: reads `src`, writes `dst` (each `Q * stride` values).
-pub(crate) fn two_array<T: Passes>(inp: &Inputs, src: &[T], dst: &mut [T]) {
+/// Two-array pass with kernel `K`: reads `src`, writes `dst` (each `Q * stride` values).
+pub(crate) fn two_array<K: Passes>(inp: &Inputs, src: &[K::Elem], dst: &mut [K::Elem]) {
     let len = Q * inp.stride;
     assert!(src.len() == len && dst.len() == len);
-    T::dispatch(
+    K::dispatch(
         inp,
         Pass::TwoArray,
-        Ptr(src.as_ptr() as *mut T),
+        Ptr(src.as_ptr() as *mut K::Elem),
         Ptr(dst.as_mut_ptr()),
     );
 }
 
-/// In-place pass (`Neighbour` or `Local`) on `a` (`Q * stride` values).
-pub(crate) fn in_place<T: Passes>(inp: &Inputs, pass: Pass, a: &mut [T]) {
+/// In-place pass (`Neighbour` or `Local`) with kernel `K` on `a` (`Q * stride` values).
+pub(crate) fn in_place<K: Passes>(inp: &Inputs, pass: Pass, a: &mut [K::Elem]) {
     assert!(a.len() == Q * inp.stride && pass != Pass::TwoArray);
     let p = Ptr(a.as_mut_ptr());
-    T::dispatch(inp, pass, p, p);
+    K::dispatch(inp, pass, p, p);
 }
 
-/// The passes of one storage type. Each type's are compiled in a module of their own
-/// (`storage_passes!` below): codegen units follow modules, so LLVM optimises the f64 and
-/// the f32 kernels in two units side by side instead of one after the other. In one unit
-/// (the MRT kernel inlined into every match arm of every `sweep` instance) they were about
-/// 96 s of the library's 146 s release build on this machine, on one core.
-pub(crate) trait Passes: Stored {
+/// The arithmetic of a sweep: the stored element, the type the collision computes in (one
+/// cell `S`, `WIDTH` cells `V`), and how a stored value becomes the kernel's and back.
+pub(crate) trait Kernel: 'static {
+    type Elem: Stored;
+    type S: Lane;
+    type V: Lane;
+    /// Cells per vector chunk.
+    const WIDTH: usize;
+    /// The kernel collides the deviations g = f − w themselves (`mrt::collide` with
+    /// `DEV = true`: ρ = 1 + Σg), never forming f.
+    const DEV: bool;
+    /// The kernel's value of a stored population of weight `w`.
+    fn load(v: Self::Elem, w: Real) -> Self::S;
+    /// The stored value of the kernel's `f`.
+    fn store(f: Self::S, w: Real) -> Self::Elem;
+    /// [`Kernel::load`] of `WIDTH` consecutive values.
+    ///
+    /// # Safety
+    /// `p..p+WIDTH` must be readable.
+    unsafe fn load_v(p: *const Self::Elem, w: Real) -> Self::V;
+    /// [`Kernel::store`] of `WIDTH` consecutive values.
+    ///
+    /// # Safety
+    /// `p..p+WIDTH` must be writable and not accessed by anyone else meanwhile.
+    unsafe fn store_v(v: Self::V, p: *mut Self::Elem, w: Real);
+    /// A chunk from its lanes.
+    fn gather(f: impl FnMut(usize) -> Self::S) -> Self::V;
+    /// Lane `l` of a chunk.
+    fn lane(v: &Self::V, l: usize) -> Self::S;
+    /// `WIDTH` consecutive f64 values (a force or rate field) in the kernel's type.
+    ///
+    /// # Safety
+    /// `p..p+WIDTH` must be readable.
+    unsafe fn reals(p: *const Real) -> Self::V;
+}
+
+/// f64 populations, f64 arithmetic, 4 cells a chunk (one AVX2 register; measured faster than
+/// 8 here, which spills more of the kernel's ~60 live values).
+pub(crate) struct Wide;
+/// f32 deviations f − w in memory, f64 arithmetic (`Precision::F32`), 4 cells a chunk.
+pub(crate) struct Narrow;
+/// f32 deviations in memory and f32 arithmetic on them (`Precision::F32Math`): 8 cells a
+/// chunk, one AVX2 register as the f64 kernel's 4.
+pub(crate) struct NarrowMath;
+
+impl Kernel for Wide {
+    type Elem = f64;
+    type S = Real;
+    type V = Lanes<4>;
+    const WIDTH: usize = 4;
+    const DEV: bool = false;
+    #[inline(always)]
+    fn load(v: f64, _: Real) -> Real {
+        v
+    }
+    #[inline(always)]
+    fn store(f: Real, _: Real) -> f64 {
+        f
+    }
+    #[inline(always)]
+    unsafe fn load_v(p: *const f64, _: Real) -> Lanes<4> {
+        // SAFETY: forwarded from the caller.
+        unsafe { Lanes::load_ptr(p) }
+    }
+    #[inline(always)]
+    unsafe fn store_v(v: Lanes<4>, p: *mut f64, _: Real) {
+        // SAFETY: forwarded from the caller.
+        unsafe { v.store_ptr(p) }
+    }
+    #[inline(always)]
+    fn gather(f: impl FnMut(usize) -> Real) -> Lanes<4> {
+        Lanes(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn lane(v: &Lanes<4>, l: usize) -> Real {
+        v.0[l]
+    }
+    #[inline(always)]
+    unsafe fn reals(p: *const Real) -> Lanes<4> {
+        // SAFETY: forwarded from the caller.
+        unsafe { Lanes::load_ptr(p) }
+    }
+}
+
+impl Kernel for Narrow {
+    type Elem = f32;
+    type S = Real;
+    type V = Lanes<4>;
+    const WIDTH: usize = 4;
+    const DEV: bool = false;
+    #[inline(always)]
+    fn load(v: f32, w: Real) -> Real {
+        f32::load(v, w)
+    }
+    #[inline(always)]
+    fn store(f: Real, w: Real) -> f32 {
+        f32::store(f, w)
+    }
+    #[inline(always)]
+    unsafe fn load_v(p: *const f32, w: Real) -> Lanes<4> {
+        // SAFETY: forwarded from the caller.
+        let a = unsafe { std::ptr::read_unaligned(p as *const [f32; 4]) };
+        Lanes(std::array::from_fn(|k| f32::load(a[k], w)))
+    }
+    #[inline(always)]
+    unsafe fn store_v(v: Lanes<4>, p: *mut f32, w: Real) {
+        let a: [f32; 4] = std::array::from_fn(|k| f32::store(v.0[k], w));
+        // SAFETY: forwarded from the caller.
+        unsafe { std::ptr::write_unaligned(p as *mut [f32; 4], a) }
+    }
+    #[inline(always)]
+    fn gather(f: impl FnMut(usize) -> Real) -> Lanes<4> {
+        Lanes(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn lane(v: &Lanes<4>, l: usize) -> Real {
+        v.0[l]
+    }
+    #[inline(always)]
+    unsafe fn reals(p: *const Real) -> Lanes<4> {
+        // SAFETY: forwarded from the caller.
+        unsafe { Lanes::load_ptr(p) }
+    }
+}
+
+impl Kernel for NarrowMath {
+    type Elem = f32;
+    type S = f32;
+    type V = Lanes32<8>;
+    const WIDTH: usize = 8;
+    const DEV: bool = true;
+    #[inline(always)]
+    fn load(v: f32, _: Real) -> f32 {
+        v
+    }
+    #[inline(always)]
+    fn store(g: f32, _: Real) -> f32 {
+        g
+    }
+    #[inline(always)]
+    unsafe fn load_v(p: *const f32, _: Real) -> Lanes32<8> {
+        // SAFETY: forwarded from the caller.
+        unsafe { Lanes32::load_ptr(p) }
+    }
+    #[inline(always)]
+    unsafe fn store_v(v: Lanes32<8>, p: *mut f32, _: Real) {
+        // SAFETY: forwarded from the caller.
+        unsafe { v.store_ptr(p) }
+    }
+    #[inline(always)]
+    fn gather(f: impl FnMut(usize) -> f32) -> Lanes32<8> {
+        Lanes32(std::array::from_fn(f))
+    }
+    #[inline(always)]
+    fn lane(v: &Lanes32<8>, l: usize) -> f32 {
+        v.0[l]
+    }
+    #[inline(always)]
+    unsafe fn reals(p: *const Real) -> Lanes32<8> {
+        // SAFETY: forwarded from the caller.
+        let a = unsafe { std::ptr::read_unaligned(p as *const [Real; 8]) };
+        Lanes32(a.map(|v| v as f32))
+    }
+}
+
+/// The passes of one [`Kernel`]. Each kernel's are compiled in a module of their own
+/// (`kernel_passes!` below): codegen units follow modules, so LLVM optimises the kernels in
+/// units side by side instead of one after the other. In one unit (the MRT kernel inlined
+/// into every match arm of every `sweep` instance) the f64 and f32 kernels were about 96 s of
+/// the library's 146 s release build on this machine, on one core.
+pub(crate) trait Passes: Kernel {
     /// Runs `pass` with the kernel variant the inputs need.
-    fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<Self>, dst: Ptr<Self>);
+    fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<Self::Elem>, dst: Ptr<Self::Elem>);
 }
 
-/// `Passes` for storage type `$t` in module `$m`: the dispatch and the sweep, the same
-/// source for both types (only the module differs).
-macro_rules! storage_passes {
+/// `Passes` for kernel `$t` in module `$m`: the dispatch and the sweep, the same source for
+/// every kernel (only the module differs).
+macro_rules! kernel_passes {
     ($m:ident, $t:ty) => {
         mod $m {
             use super::*;
+            type Elem = <$t as Kernel>::Elem;
 
             impl Passes for $t {
-                fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<$t>, dst: Ptr<$t>) {
+                fn dispatch(inp: &Inputs, pass: Pass, src: Ptr<Elem>, dst: Ptr<Elem>) {
                     let forcing = inp.params.forcing;
                     match (inp.force.is_some(), inp.field.is_some(), forcing) {
                         (false, false, _) => sweep::<false, false, false>(inp, pass, src, dst),
@@ -129,10 +296,11 @@ macro_rules! storage_passes {
             fn sweep<const FORCE: bool, const FIELD: bool, const GUO: bool>(
                 inp: &Inputs,
                 pass: Pass,
-                src: Ptr<$t>,
-                dst: Ptr<$t>,
+                src: Ptr<Elem>,
+                dst: Ptr<Elem>,
             ) {
                 type T = $t;
+                let width = <T as Kernel>::WIDTH;
                 let params = inp.params;
                 let dims = params.dims;
                 let (n, s_nu, rates) = (inp.stride, inp.s_nu, params.rates);
@@ -169,11 +337,11 @@ macro_rules! storage_passes {
                         Pass::TwoArray | Pass::Local => j * n + row0 + x,
                         Pass::Neighbour => rs.at(OPP[j], x, nx),
                     };
-                    // Rows shorter than 2 LANES go one cell at a time through the scalar
+                    // Rows shorter than 2 chunks go one cell at a time through the scalar
                     // kernel (a 4-lane gather there made the 1-cell-wide rows of the layered
                     // Couette case 3 times slower). Each lane of the vector kernel does the
                     // scalar kernel's arithmetic, so a cell's bits do not depend on the path.
-                    if nx < 2 * LANES {
+                    if nx < 2 * width {
                         for x in 0..nx {
                             let c = row0 + x;
                             let read = std::array::from_fn(|i| read_at(i, x));
@@ -221,17 +389,18 @@ macro_rules! storage_passes {
         }
     };
 }
-storage_passes!(wide, f64);
-storage_passes!(narrow, f32);
+kernel_passes!(wide, Wide);
+kernel_passes!(narrow, Narrow);
+kernel_passes!(narrow_math, NarrowMath);
 
 /// The scalar kernel on one cell: population i from slot `read[i]`, f*_j to `write[j]`. Not
-/// inlined and generic over the storage and the forcing only (the force and the rate come in
-/// as values), so it adds 4 copies of the kernel to the build, not one per sweep variant.
+/// inlined and generic over the kernel and the forcing only (the force and the rate come in
+/// as values), so it adds 6 copies of the kernel to the build, not one per sweep variant.
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
-fn scalar_cell<T: Stored, const GUO: bool>(
-    src: Ptr<T>,
-    dst: Ptr<T>,
+fn scalar_cell<K: Kernel, const GUO: bool>(
+    src: Ptr<K::Elem>,
+    dst: Ptr<K::Elem>,
     read: &[usize; Q],
     write: &[usize; Q],
     corr: &[Real; Q],
@@ -240,15 +409,23 @@ fn scalar_cell<T: Stored, const GUO: bool>(
     field: bool,
     rates: &Rates,
 ) {
-    let mut f: [Real; Q] = std::array::from_fn(|i| {
+    let mut f: [K::S; Q] = std::array::from_fn(|i| {
         // SAFETY: the caller's slots are in bounds (row_sources stays inside the arrays) and
         // belong to this cell only (module docs).
-        T::load(unsafe { *src.0.add(read[i]) }, W[i]) + corr[i]
+        K::load(unsafe { *src.0.add(read[i]) }, W[i]) + K::S::splat(corr[i])
     });
-    collide::<Real, GUO>(&mut f, force, s, ghost_rates(rates, s, field), rates);
+    let s = K::S::splat(s);
+    collide::<K::S, GUO>(
+        &mut f,
+        force.map(K::S::splat),
+        s,
+        ghost_rates(rates, s, field),
+        rates,
+        K::DEV,
+    );
     for (j, v) in f.iter().enumerate() {
         // SAFETY: as for the reads: in bounds, and this cell's slot.
-        unsafe { *dst.0.add(write[j]) = T::store(*v, W[j]) };
+        unsafe { *dst.0.add(write[j]) = K::store(*v, W[j]) };
     }
 }
 
@@ -331,11 +508,11 @@ fn row_ptrs<T>(
 /// Which end of the row a chunk touches: its cells' neighbours in x wrap around there.
 #[derive(Clone, Copy, PartialEq, Eq)]
 enum Edge {
-    /// Cells x..x+LANES, none at an end.
+    /// Cells x..x+WIDTH, none at an end.
     Inner,
-    /// Cells 0..LANES: lane 0's neighbour x − 1 is cell nx − 1.
+    /// Cells 0..WIDTH: lane 0's neighbour x − 1 is cell nx − 1.
     First,
-    /// Cells nx − LANES..nx: the last lane's neighbour x + 1 is cell 0.
+    /// Cells nx − WIDTH..nx: the last lane's neighbour x + 1 is cell 0.
     Last,
 }
 
@@ -352,8 +529,8 @@ impl Edge {
     }
 }
 
-/// The vector path of one row of `nx >= 2 LANES` cells: cells 0, LANES, 2 LANES, … while a
-/// whole chunk fits before the last cell, then the rest of the row (1 to LANES cells). With
+/// The vector path of one row of `nx >= 2 WIDTH` cells: cells 0, WIDTH, 2 WIDTH, … while a
+/// whole chunk fits before the last cell, then the rest of the row (1 to WIDTH cells). With
 /// `flush` (two arrays) the rest is one whole chunk flush with the end, overlapping the one
 /// before (recomputing a cell from the same inputs writes the same bits: the inputs are in
 /// the other array); in place it is a chunk of as many lanes as cells left, loaded and stored
@@ -366,32 +543,33 @@ impl Edge {
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn row_vector<
-    T: Stored,
+    K: Kernel,
     const FORCE: bool,
     const FIELD: bool,
     const GUO: bool,
     const WALL: bool,
 >(
-    p: &RowPtrs<'_, T>,
+    p: &RowPtrs<'_, K::Elem>,
     k: &Fields,
     row0: usize,
     flush: bool,
 ) {
     let nx = p.nx;
-    debug_assert!(nx >= 2 * LANES);
+    let w = K::WIDTH;
+    debug_assert!(nx >= 2 * w);
     // Inner chunks inline, the two at the ends out of line (`edge_chunk`).
     let run = |x: usize, width: usize, edge: Edge| match edge {
-        Edge::Inner => chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
-        _ => edge_chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
+        Edge::Inner => chunk::<K, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
+        _ => edge_chunk::<K, FORCE, FIELD, GUO, WALL>(p, k, row0 + x, x, width, edge),
     };
-    run(0, LANES, Edge::First);
-    let mut x = LANES;
-    while x + LANES < nx {
-        run(x, LANES, Edge::Inner);
-        x += LANES;
+    run(0, w, Edge::First);
+    let mut x = w;
+    while x + w < nx {
+        run(x, w, Edge::Inner);
+        x += w;
     }
     if flush {
-        run(nx - LANES, LANES, Edge::Last);
+        run(nx - w, w, Edge::Last);
     } else {
         run(x, nx - x, Edge::Last);
     }
@@ -403,84 +581,89 @@ fn row_vector<
 #[inline(never)]
 #[allow(clippy::too_many_arguments)]
 fn edge_chunk<
-    T: Stored,
+    K: Kernel,
     const FORCE: bool,
     const FIELD: bool,
     const GUO: bool,
     const WALL: bool,
 >(
-    p: &RowPtrs<'_, T>,
+    p: &RowPtrs<'_, K::Elem>,
     k: &Fields,
     c: usize,
     x: usize,
     width: usize,
     edge: Edge,
 ) {
-    chunk::<T, FORCE, FIELD, GUO, WALL>(p, k, c, x, width, edge)
+    chunk::<K, FORCE, FIELD, GUO, WALL>(p, k, c, x, width, edge)
 }
 
 #[inline(always)]
-fn chunk<T: Stored, const FORCE: bool, const FIELD: bool, const GUO: bool, const WALL: bool>(
-    p: &RowPtrs<'_, T>,
+fn chunk<K: Kernel, const FORCE: bool, const FIELD: bool, const GUO: bool, const WALL: bool>(
+    p: &RowPtrs<'_, K::Elem>,
     k: &Fields,
     c: usize,
     x: usize,
     width: usize,
     edge: Edge,
 ) {
-    type V = Lanes<LANES>;
-    // Bounds: the caller keeps x + LANES <= nx (x + width = nx for a narrower chunk); a slot
+    type S<K> = <K as Kernel>::S;
+    type V<K> = <K as Kernel>::V;
+    let full = K::WIDTH;
+    // Bounds: the caller keeps x + WIDTH <= nx (x + width = nx for a narrower chunk); a slot
     // before the row's start (x − shift at x = 0) or past its end (at x = nx) is wrapped by
-    // `edge`, so every slot read lies in the row's source rows, and c..c+LANES are cells of
+    // `edge`, so every slot read lies in the row's source rows, and c..c+WIDTH are cells of
     // this row. Lanes past `width` repeat lane 0 and are not stored.
     let nx = p.nx;
-    let mut f = [V::splat(0.0); Q];
+    let mut f = [V::<K>::splat(0.0); Q];
     for (i, fi) in f.iter_mut().enumerate() {
         let q = p.src[i].wrapping_add(x);
         let v = match edge.wraps(p.src_shift(i), nx, width) {
-            // SAFETY: see the bound above; the LANES slots belong to cells c..c+LANES only.
-            None if width == LANES => unsafe { T::load_lanes(q, W[i]) },
-            wrap => Lanes(std::array::from_fn(|l| {
+            // SAFETY: see the bound above; the WIDTH slots belong to cells c..c+WIDTH only.
+            None if width == full => unsafe { K::load_v(q, W[i]) },
+            wrap => K::gather(|l| {
                 let l = if l < width { l } else { 0 };
                 // SAFETY: as above, one lane at a time (wrapped at the row's ends).
-                T::load(unsafe { *lane_ptr(q, l, wrap) }, W[i])
-            })),
+                K::load(unsafe { *lane_ptr(q, l, wrap) }, W[i])
+            }),
         };
-        *fi = if WALL { v + V::splat(p.rs.corr[i]) } else { v };
+        *fi = if WALL {
+            v + V::<K>::splat(p.rs.corr[i])
+        } else {
+            v
+        };
     }
     // Force and viscosity at the chunk's cells (lanes past `width` repeat lane 0: a narrow
     // chunk may end the lattice's last row).
     let cells = |a: &[Real]| {
-        if width == LANES {
-            // SAFETY: the fields have one value per cell and c + LANES <= cells.
-            unsafe { V::load_ptr(a.as_ptr().add(c)) }
+        if width == full {
+            // SAFETY: the fields have one value per cell and c + WIDTH <= cells.
+            unsafe { K::reals(a.as_ptr().add(c)) }
         } else {
-            Lanes(std::array::from_fn(|l| {
-                a[c + if l < width { l } else { 0 }]
-            }))
+            K::gather(|l| S::<K>::splat(a[c + if l < width { l } else { 0 }]))
         }
     };
     let force = if FORCE {
         [cells(k.fx), cells(k.fy), cells(k.fz)]
     } else {
-        [V::splat(0.0); 3]
+        [V::<K>::splat(0.0); 3]
     };
     let s = if FIELD {
         cells(k.field)
     } else {
-        V::splat(k.s_nu)
+        V::<K>::splat(k.s_nu)
     };
-    collide::<V, GUO>(&mut f, force, s, ghost_rates(k.rates, s, FIELD), k.rates);
+    let ghost = ghost_rates(k.rates, s, FIELD);
+    collide::<V<K>, GUO>(&mut f, force, s, ghost, k.rates, K::DEV);
     for (j, v) in f.iter().enumerate() {
         let q = p.dst[j].wrapping_add(x);
         let wrap = edge.wraps(p.dst_shift(j), nx, width);
-        if width == LANES && wrap.is_none() {
-            // SAFETY: the LANES destination slots belong to cells c..c+LANES of this row only.
-            unsafe { T::store_lanes(*v, q, W[j]) };
+        if width == full && wrap.is_none() {
+            // SAFETY: the WIDTH destination slots belong to cells c..c+WIDTH of this row only.
+            unsafe { K::store_v(*v, q, W[j]) };
         } else {
             for l in 0..width {
                 // SAFETY: as above, for the lanes stored (wrapped as for the reads).
-                unsafe { *lane_ptr(q, l, wrap) = T::store(v.0[l], W[j]) };
+                unsafe { *lane_ptr(q, l, wrap) = K::store(K::lane(v, l), W[j]) };
             }
         }
     }
