@@ -1,8 +1,9 @@
 //! Lattice updates per second of one MRT step on the paper's full lattice (125 × 125 × 100),
-//! shear walls, with a per-cell force field, for both population storages (f64, f32
-//! deviations) and both stream patterns (in place with the AA pattern, two arrays), on 1 and 2
-//! threads; plus the f64 in-place step with the viscosity field, with Guo's forcing and
-//! without force. Criterion reports throughput in cells/s: MLUPS = Melem/s. Compare with
+//! shear walls, with a per-cell force field, for the three precisions (f64; f32 deviations
+//! with f64 arithmetic; f32 deviations collided in f32, `f32_math`) and both stream patterns
+//! (in place with the AA pattern, two arrays; `f32_math` in place only), on 1 and 2 threads;
+//! plus the in-place step with the viscosity field (f64 and `f32_math`), with Guo's forcing
+//! and without force (f64). Criterion reports throughput in cells/s: MLUPS = Melem/s. Compare with
 //! `../shared/tools/perf/` (STREAM, lbmpy) run in the same session.
 //!
 //! An in-place step alternates two passes (neighbour, local), so each measured iteration is
@@ -57,6 +58,7 @@ fn bench(c: &mut Criterion) {
             (Precision::F64, StreamPattern::TwoArray),
             (Precision::F32, StreamPattern::InPlace),
             (Precision::F32, StreamPattern::TwoArray),
+            (Precision::F32Math, StreamPattern::InPlace),
         ] {
             let mut lat = lattice(false, Forcing::LallemandLuo, precision, stream);
             pool.install(|| two_steps(&mut lat));
@@ -68,24 +70,39 @@ fn bench(c: &mut Criterion) {
             g.bench_function(name, |b| b.iter(|| pool.install(|| two_steps(&mut lat))));
             drop(lat);
         }
-        for (name, field, forcing, force) in [
+        for (name, field, forcing, force, precision) in [
             (
                 "mrt_force_viscosity_field",
                 true,
                 Forcing::LallemandLuo,
                 true,
+                Precision::F64,
             ),
-            ("mrt_force_guo", false, Forcing::Guo, true),
-            ("mrt_no_force", false, Forcing::LallemandLuo, false),
+            (
+                "mrt_force_viscosity_field",
+                true,
+                Forcing::LallemandLuo,
+                true,
+                Precision::F32Math,
+            ),
+            ("mrt_force_guo", false, Forcing::Guo, true, Precision::F64),
+            (
+                "mrt_no_force",
+                false,
+                Forcing::LallemandLuo,
+                false,
+                Precision::F64,
+            ),
         ] {
-            let mut lat = lattice(field, forcing, Precision::F64, StreamPattern::InPlace);
+            let mut lat = lattice(field, forcing, precision, StreamPattern::InPlace);
             if !force {
                 lat.clear_force();
             }
             pool.install(|| two_steps(&mut lat));
-            g.bench_function(format!("{name}/f64_in_place/{threads}t"), |b| {
-                b.iter(|| pool.install(|| two_steps(&mut lat)))
-            });
+            g.bench_function(
+                format!("{name}/{}_in_place/{threads}t", precision.name()),
+                |b| b.iter(|| pool.install(|| two_steps(&mut lat))),
+            );
         }
     }
     g.finish();

@@ -22,6 +22,7 @@ fn invalid_lattice_parameters_are_refused_by_name() {
     // The same refusals, with the same messages, whatever the population storage.
     let msgs = refusals(Precision::F64);
     assert_eq!(msgs, refusals(Precision::F32));
+    assert_eq!(msgs, refusals(Precision::F32Math));
     insta::assert_snapshot!("bad_input_messages", msgs.join("\n"));
 }
 

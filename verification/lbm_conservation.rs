@@ -156,14 +156,20 @@ fn mass_and_momentum_balance_in_f32_storage() {
     // longer conserved to f64 round-off but to the accumulated f32 rounding of the deviations.
     let dims = Dims::new(20, 12, 10);
     let steps = 2000;
-    for (forcing, field) in [(Forcing::LallemandLuo, false), (Forcing::Guo, true)] {
+    let cases = [
+        (Forcing::LallemandLuo, false, Precision::F32),
+        (Forcing::Guo, true, Precision::F32),
+        (Forcing::LallemandLuo, false, Precision::F32Math),
+        (Forcing::Guo, true, Precision::F32Math),
+    ];
+    for (forcing, field, precision) in cases {
         let mut lat = random_box_stored(
             dims,
             forcing,
             field,
             Boundary::Periodic,
             3,
-            Precision::F32,
+            precision,
             StreamPattern::InPlace,
         );
         let m0 = lat.total_mass();
@@ -182,13 +188,20 @@ fn mass_and_momentum_balance_in_f32_storage() {
                     / scale,
             );
         }
-        eprintln!("f32 {forcing:?} field={field}: mass {em:e} momentum {ep:e}");
-        // Measured over 2000 steps: mass ≤ 5.5e-12 (Guo with the field), momentum ≤ 2.5e-10
-        // (paper forcing): the f32 rounding of the deviations (~6e-8 of ~1e-3) accumulating.
-        // Bounds: 2x.
-        assert!(em < F32_MASS_BOUND, "f32 mass drift {em:e}");
-        assert!(ep < F32_MOMENTUM_BOUND, "f32 momentum error {ep:e}");
+        eprintln!("{precision:?} {forcing:?} field={field}: mass {em:e} momentum {ep:e}");
+        // Measured over 2000 steps, f32: mass ≤ 5.5e-12 (Guo with the field), momentum
+        // ≤ 2.5e-10 (paper forcing): the f32 rounding of the deviations (~6e-8 of ~1e-3)
+        // accumulating. f32_math (collided in f32): mass ≤ 3.8e-12, momentum ≤ 7.1e-10 (paper
+        // forcing; Guo with the field 2.4e-12, 6.7e-10). Bounds: 2x.
+        let (mass, momentum) = match precision {
+            Precision::F32Math => (F32_MATH_MASS_BOUND, F32_MATH_MOMENTUM_BOUND),
+            _ => (F32_MASS_BOUND, F32_MOMENTUM_BOUND),
+        };
+        assert!(em < mass, "{precision:?} mass drift {em:e}");
+        assert!(ep < momentum, "{precision:?} momentum error {ep:e}");
     }
 }
 const F32_MASS_BOUND: f64 = 1.1e-11;
 const F32_MOMENTUM_BOUND: f64 = 5e-10;
+const F32_MATH_MASS_BOUND: f64 = 7.6e-12;
+const F32_MATH_MOMENTUM_BOUND: f64 = 1.4e-9;

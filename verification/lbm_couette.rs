@@ -54,7 +54,17 @@ fn couette_run(
     // stop at 1e-17 u_w was below round-off, so every run went to the step cap, 4e5 steps). A
     // steady state δ away from the line could not stop here: from the line the slowest mode
     // moves by about δ/16 in 500 steps at tau = 0.51, so the stop bounds δ by 2e-13 u_w.
-    let (steps, _) = run_to_steady(&mut lat, 500, 1e-14 * uw, 400_000);
+    // Collided in f32 (`f32_math`) the column never settles to a fixed point: its last bits
+    // keep moving by about 1e-7 u_w per 500 steps (measured from rest at tau = 0.51 and 1,
+    // 4e4–1e5 steps: 4e-8 to 1.7e-7 u_w, and the mass wandering by 1e-8), so there the stop is
+    // 3e-7 u_w per 500 steps. From rest that leaves up to about 5e-6 u_w of the slowest mode
+    // at tau = 0.51 (it decays by 6 % in 500 steps); measured below.
+    let tol = if precision == Precision::F32Math {
+        3e-7
+    } else {
+        1e-14
+    };
+    let (steps, _) = run_to_steady(&mut lat, 500, tol * uw, 400_000);
     let (rho, uf) = lat.macroscopic();
     let d = lat.dims();
     let mut err: f64 = 0.0;
@@ -148,22 +158,34 @@ fn couette_with_paper_rates_deviates_at_order_mach_squared() {
 
 #[test]
 fn couette_in_f32_storage() {
-    // The same exact steady state with populations stored as f32 deviations: what remains is
-    // the storage round-off, not a discretisation error.
+    // The same exact steady state with populations stored as f32 deviations (f64 arithmetic,
+    // and `f32_math`: collided in f32): what remains is the rounding, not a discretisation
+    // error.
     let (ny, k) = (16, 0.004);
-    let mut worst: f64 = 0.0;
-    for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
-        for tau in [0.51, 0.6, 1.0, 2.0, 10.0] {
-            let (err, steps, _) = couette_run(tau, k, ny, forcing, true, Precision::F32);
-            eprintln!("f32 {forcing:?} tau {tau}: relative error {err:e} ({steps} steps)");
-            worst = worst.max(err);
+    for (precision, bound) in [
+        (Precision::F32, F32_COUETTE_BOUND),
+        (Precision::F32Math, F32_MATH_COUETTE_BOUND),
+    ] {
+        let mut worst: f64 = 0.0;
+        for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
+            for tau in [0.51, 0.6, 1.0, 2.0, 10.0] {
+                let (err, steps, _) = couette_run(tau, k, ny, forcing, true, precision);
+                eprintln!(
+                    "{precision:?} {forcing:?} tau {tau}: relative error {err:e} ({steps} steps)"
+                );
+                worst = worst.max(err);
+            }
         }
+        // f32: measured 4.8e-7 at τ = 0.6, 3.5e-7 at 0.51, 8.2e-8 at 1, 2.3e-8 at 10, the same
+        // for both schemes (the f32 rounding of the stored deviations, larger where ν is
+        // small). f32_math: 7.8e-7 at τ = 0.51 (26 500 steps), 1.1e-7 at 0.6, 3.7e-8 at 1,
+        // 4.6e-8 at 2, 1.3e-7 at 10, both schemes (its rounding jitter and the transient its
+        // looser stop leaves; run to 4e5 steps it was 5.3e-7 at 0.51, 3.2e-7 at 10). Bounds 2x.
+        assert!(
+            worst <= bound,
+            "{precision:?} Couette: relative error {worst:e}"
+        );
     }
-    // Measured: 4.8e-7 at τ = 0.6, 3.5e-7 at 0.51, 8.2e-8 at 1, 2.3e-8 at 10, the same for both
-    // schemes (the f32 rounding of the stored deviations, larger where ν is small). Bound 2x.
-    assert!(
-        worst <= F32_COUETTE_BOUND,
-        "f32 Couette: relative error {worst:e}"
-    );
 }
 const F32_COUETTE_BOUND: f64 = 1e-6;
+const F32_MATH_COUETTE_BOUND: f64 = 1.6e-6;

@@ -207,6 +207,7 @@ fn layered_couette_in_f32_storage() {
     let (ub, ut) = (-0.5 * k * h, 0.5 * k * h);
     let mu1 = viscosity_of_rate(1.0 / tau1);
     let (mut worst_diff, mut worst_exact): (f64, f64) = (0.0, 0.0);
+    let (mut math_diff, mut math_exact): (f64, f64) = (0.0, 0.0);
     for ratio in [0.2, 10.0] {
         let mu = |y: f64| if y < 0.5 * h { mu1 } else { ratio * mu1 };
         let profile = |precision| {
@@ -218,15 +219,19 @@ fn layered_couette_in_f32_storage() {
             }
             column_ux(&lat)
         };
-        let (u32_, u64_) = (profile(Precision::F32), profile(Precision::F64));
+        let u64_ = profile(Precision::F64);
+        let (u32_, um_) = (profile(Precision::F32), profile(Precision::F32Math));
         let uu = ut - ub;
         for j in 0..ny {
             let exact = layered_couette(node_y(j), h, ub, ut, mu, 64);
             worst_diff = worst_diff.max((u32_[j] - u64_[j]).abs() / uu);
             worst_exact = worst_exact.max((u32_[j] - exact).abs() / uu);
+            math_diff = math_diff.max((um_[j] - u64_[j]).abs() / uu);
+            math_exact = math_exact.max((um_[j] - exact).abs() / uu);
         }
     }
     eprintln!("f32 layered Couette: |u32 - u64| {worst_diff:e}, vs sharp exact {worst_exact:e}");
+    eprintln!("f32_math layered Couette: |u - u64| {math_diff:e}, vs sharp exact {math_exact:e}");
     // Measured: |u_f32 − u_f64| ≤ 2.1e-6 of the wall-speed difference, 6.3e-6 from the sharp
     // exact solution (f64: 6.5e-6, the Mach defect). Bound 2x for the difference.
     assert!(
@@ -234,5 +239,13 @@ fn layered_couette_in_f32_storage() {
         "f32 vs f64 {worst_diff:e}"
     );
     assert!(worst_exact < SHARP_BOUND, "f32 vs exact {worst_exact:e}");
+    // f32_math (collided in f32): |u − u_f64| ≤ 3.8e-7, 6.8e-6 from the sharp exact solution.
+    // Bound 2x.
+    assert!(
+        math_diff < F32_MATH_LAYERED_DIFF_BOUND,
+        "f32_math vs f64 {math_diff:e}"
+    );
+    assert!(math_exact < SHARP_BOUND, "f32_math vs exact {math_exact:e}");
 }
 const F32_LAYERED_DIFF_BOUND: f64 = 4e-6;
+const F32_MATH_LAYERED_DIFF_BOUND: f64 = 7.6e-7;

@@ -134,12 +134,19 @@ fn poiseuille_u_max_converges_at_second_order() {
 
 #[test]
 fn poiseuille_in_f32_storage() {
-    // The slip constant and the second-order convergence with f32 population storage.
+    // The slip constant and the second-order convergence with f32 population storage (f64
+    // arithmetic, and `f32_math`: collided in f32).
+    for precision in [Precision::F32, Precision::F32Math] {
+        poiseuille_in(precision);
+    }
+}
+
+fn poiseuille_in(precision: Precision) {
     let ny = 16;
     let (mut spread_max, mut claim_max): (f64, f64) = (0.0, 0.0);
     for forcing in [Forcing::LallemandLuo, Forcing::Guo] {
         for tau in [0.51, 0.55, 0.6, 0.8, 1.0, 1.5, 2.0, 3.0, 5.0, 10.0] {
-            let r = run(tau, ny, forcing, 1e-3, Precision::F32);
+            let r = run(tau, ny, forcing, 1e-3, precision);
             let mean = r.c.iter().sum::<f64>() / ny as f64;
             let spread = r.c.iter().fold(0.0f64, |m, c| m.max((c - mean).abs()));
             let claimed = poiseuille_slip_claimed(
@@ -148,30 +155,36 @@ fn poiseuille_in_f32_storage() {
                 forcing == Forcing::Guo,
             );
             eprintln!(
-                "f32 {forcing:?} tau {tau}: C {mean:.9} claimed {claimed:.9} spread {spread:e}"
+                "{precision:?} {forcing:?} tau {tau}: C {mean:.9} claimed {claimed:.9} spread {spread:e}"
             );
             spread_max = spread_max.max(spread);
             claim_max = claim_max.max((mean - claimed).abs());
         }
     }
-    eprintln!("f32 Poiseuille: spread {spread_max:e}, |C - claim| {claim_max:e}");
-    // Measured at u_max = 1e-3: spread ≤ 5.7e-4 and |C − claim| ≤ 6.7e-4, both at τ = 0.51
-    // (1e-5 to 3e-5 at τ ≥ 0.8): the f32 rounding of the deviations accumulates over the
-    // H²/ν steps a steady state takes, so it grows as ν → 0. In velocity that is 2e-8, or
-    // 2e-5 of u_max. Bounds 1e-3. (f64 at u_max = 1e-4: 1.4e-7 and 3e-7.)
+    eprintln!("{precision:?} Poiseuille: spread {spread_max:e}, |C - claim| {claim_max:e}");
+    // Measured at u_max = 1e-3, f32: spread ≤ 5.7e-4 and |C − claim| ≤ 6.7e-4, both at
+    // τ = 0.51 (1e-5 to 3e-5 at τ ≥ 0.8): the f32 rounding of the deviations accumulates over
+    // the H²/ν steps a steady state takes, so it grows as ν → 0. In velocity that is 2e-8, or
+    // 2e-5 of u_max. Bounds 1e-3. f32_math (collided in f32): spread ≤ 4.5e-5 (τ = 0.55),
+    // |C − claim| ≤ 5.3e-5 (τ = 0.55; 1.3e-7 to 2.2e-5 elsewhere), smaller than f32's at
+    // τ = 0.51 (why was not looked into). Bounds 2x. (f64 at u_max = 1e-4: 1.4e-7 and 3e-7.)
+    let (spread_bound, claim_bound) = match precision {
+        Precision::F32Math => (F32_MATH_SPREAD_BOUND, F32_MATH_CLAIM_BOUND),
+        _ => (F32_SPREAD_BOUND, F32_CLAIM_BOUND),
+    };
     assert!(
-        spread_max <= F32_SPREAD_BOUND,
-        "f32: spread of C {spread_max:e}"
+        spread_max <= spread_bound,
+        "{precision:?}: spread of C {spread_max:e}"
     );
     assert!(
-        claim_max <= F32_CLAIM_BOUND,
-        "f32: |C - claim| {claim_max:e}"
+        claim_max <= claim_bound,
+        "{precision:?}: |C - claim| {claim_max:e}"
     );
     let widths = [8usize, 16, 32, 64];
     let errs: Vec<f64> = widths
         .iter()
         .map(|&ny| {
-            let r = run(0.8, ny, Forcing::LallemandLuo, 1e-3, Precision::F32);
+            let r = run(0.8, ny, Forcing::LallemandLuo, 1e-3, precision);
             let h = ny as f64;
             let umax = r.g * h * h / (8.0 * r.nu);
             (0..ny)
@@ -182,8 +195,13 @@ fn poiseuille_in_f32_storage() {
         .collect();
     let hs: Vec<f64> = widths.iter().map(|w| 1.0 / *w as f64).collect();
     let order = observed_order(&hs, &errs);
-    eprintln!("f32 Poiseuille: errors {errs:?}, order {order}");
-    assert!((1.9..2.1).contains(&order), "f32: observed order {order}");
+    eprintln!("{precision:?} Poiseuille: errors {errs:?}, order {order}");
+    assert!(
+        (1.9..2.1).contains(&order),
+        "{precision:?}: observed order {order}"
+    );
 }
 const F32_SPREAD_BOUND: f64 = 1e-3;
 const F32_CLAIM_BOUND: f64 = 1e-3;
+const F32_MATH_SPREAD_BOUND: f64 = 9e-5;
+const F32_MATH_CLAIM_BOUND: f64 = 1.1e-4;

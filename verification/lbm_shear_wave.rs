@@ -96,20 +96,32 @@ fn shear_wave_in_f32_storage() {
     let tau = 0.8;
     let nu = viscosity_of_rate(1.0 / tau);
     let ls = [8usize, 16, 32, 64];
-    let (mut errs, mut diffs) = (Vec::new(), Vec::new());
-    for &l in &ls {
-        let nu32 = measure(l, tau, Precision::F32).0;
-        let nu64 = measure(l, tau, Precision::F64).0;
-        errs.push((nu32 - nu).abs() / nu);
-        diffs.push((nu32 - nu64).abs() / nu);
+    let nu64: Vec<f64> = ls
+        .iter()
+        .map(|&l| measure(l, tau, Precision::F64).0)
+        .collect();
+    for (precision, bound) in [
+        (Precision::F32, F32_SHEAR_BOUND),
+        (Precision::F32Math, F32_MATH_SHEAR_BOUND),
+    ] {
+        let (mut errs, mut diffs) = (Vec::new(), Vec::new());
+        for (&l, &nu64) in ls.iter().zip(&nu64) {
+            let nu32 = measure(l, tau, precision).0;
+            errs.push((nu32 - nu).abs() / nu);
+            diffs.push((nu32 - nu64).abs() / nu);
+        }
+        let ks: Vec<f64> = ls.iter().map(|l| 2.0 * PI / *l as f64).collect();
+        let order = observed_order(&ks, &errs);
+        eprintln!(
+            "{precision:?} shear wave: errors {errs:?}, order {order}, |nu32 - nu64|/nu {diffs:?}"
+        );
+        assert!((1.9..2.1).contains(&order), "{precision:?}: order {order}");
+        // Measured |ν_f32 − ν_f64|/ν: 2.2e-8, 5.1e-9, 3.6e-8, 5.2e-8 for L = 8 … 64 (f32),
+        // 5.6e-9, 1.1e-8, 1.4e-9, 8.3e-9 (f32_math), far below the discretisation error
+        // (9.3e-4 at L = 64); the order is 2.087 as in f64 for both. Bounds about 2x.
+        let worst = diffs.iter().cloned().fold(0.0, f64::max);
+        assert!(worst < bound, "{precision:?} moves nu by {worst:e}");
     }
-    let ks: Vec<f64> = ls.iter().map(|l| 2.0 * PI / *l as f64).collect();
-    let order = observed_order(&ks, &errs);
-    eprintln!("f32 shear wave: errors {errs:?}, order {order}, |nu32 - nu64|/nu {diffs:?}");
-    assert!((1.9..2.1).contains(&order), "f32: order {order}");
-    // Measured |ν_f32 − ν_f64|/ν: 2.2e-8, 5.1e-9, 3.6e-8, 5.2e-8 for L = 8 … 64, far below
-    // the discretisation error (9.3e-4 at L = 64); the order is 2.087 as in f64. Bound 2x.
-    let worst = diffs.iter().cloned().fold(0.0, f64::max);
-    assert!(worst < F32_SHEAR_BOUND, "f32 moves nu by {worst:e}");
 }
 const F32_SHEAR_BOUND: f64 = 1e-7;
+const F32_MATH_SHEAR_BOUND: f64 = 2.5e-8;
