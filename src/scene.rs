@@ -234,11 +234,7 @@ impl NumericsSection {
     /// The lattice's population storage and stream pattern (validated strings; anything else
     /// is the default).
     pub fn lattice_storage(&self) -> (Precision, StreamPattern) {
-        let precision = match self.precision.as_str() {
-            "f32" => Precision::F32,
-            "f32_math" => Precision::F32Math,
-            _ => Precision::F64,
-        };
+        let precision = Precision::from_name(&self.precision).unwrap_or_default();
         let stream = match self.stream.as_str() {
             "two_array" => StreamPattern::TwoArray,
             _ => StreamPattern::InPlace,
@@ -637,7 +633,7 @@ impl Scene {
             }
             Some(_) => {}
         }
-        if !matches!(n.precision.as_str(), "f64" | "f32" | "f32_math") {
+        if Precision::from_name(&n.precision).is_none() {
             return Err(SceneError::Field {
                 field: "numerics.precision".into(),
                 value: n.precision.clone(),

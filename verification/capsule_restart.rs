@@ -207,4 +207,16 @@ fn resume_in_f32_storage_is_byte_identical_and_the_other_precision_is_refused() 
         "{err}"
     );
     assert!(before == std::fs::read(c.join("checkpoint.bin")).unwrap());
+    // Edited to f32 arithmetic (same storage, other results): refused the same way.
+    std::fs::write(
+        c.join("scene.toml"),
+        toml.replace("precision = \"f32\"\n", "precision = \"f32_math\"\n"),
+    )
+    .unwrap();
+    let err = resume(&c, &quiet).unwrap_err().to_string();
+    assert!(
+        err.contains("numerics.precision = \"f32\"") && err.contains("\"f32_math\""),
+        "{err}"
+    );
+    assert!(before == std::fs::read(c.join("checkpoint.bin")).unwrap());
 }

@@ -200,7 +200,8 @@ fn other_precision(scene: &Scene, ck: &Path) -> Option<String> {
         return None;
     }
     let this = &scene.numerics.precision;
-    ["f64", "f32", "f32_math"]
+    crate::lbm::Precision::ALL
+        .map(|p| p.name())
         .into_iter()
         .filter(|p| p != this)
         .find(|p| {

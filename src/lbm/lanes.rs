@@ -38,6 +38,21 @@ impl Lane for f32 {
     }
 }
 
+/// A chunk of cells of element `E`, built and read lane by lane (the sweep's row ends) and
+/// loaded from the f64 force and rate fields.
+pub(crate) trait Chunk<E>: Lane {
+    /// The chunk whose lane l is `f(l)`.
+    fn from_fn(f: impl FnMut(usize) -> E) -> Self;
+    /// Lane `l`.
+    fn lane(&self, l: usize) -> E;
+    /// As many consecutive f64 values as the chunk has lanes, each rounded to `E` (exact for
+    /// f64).
+    ///
+    /// # Safety
+    /// That many values from `p` must be readable.
+    unsafe fn load_reals(p: *const Real) -> Self;
+}
+
 /// `$name<L>`: `L` cells side by side, each an `$e`.
 macro_rules! lanes_type {
     ($(#[$doc:meta])* $name:ident, $e:ty) => {
@@ -62,6 +77,23 @@ macro_rules! lanes_type {
             #[inline(always)]
             pub(crate) unsafe fn store_ptr(self, p: *mut $e) {
                 std::ptr::write_unaligned(p as *mut [$e; L], self.0)
+            }
+        }
+
+        impl<const L: usize> Chunk<$e> for $name<L> {
+            #[inline(always)]
+            fn from_fn(f: impl FnMut(usize) -> $e) -> Self {
+                $name(std::array::from_fn(f))
+            }
+            #[inline(always)]
+            fn lane(&self, l: usize) -> $e {
+                self.0[l]
+            }
+            #[inline(always)]
+            unsafe fn load_reals(p: *const Real) -> Self {
+                // SAFETY: forwarded from the caller.
+                let a = unsafe { std::ptr::read_unaligned(p as *const [Real; L]) };
+                $name(a.map(|v| v as $e))
             }
         }
 

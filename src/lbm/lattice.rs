@@ -241,17 +241,28 @@ impl Lattice {
     /// in its current layout.
     #[inline(always)]
     fn pre_in<T: Stored>(&self, a: &[T], rs: &RowSources, x: usize, cell: usize) -> [Real; Q] {
+        self.pre_slots(a, rs, x, cell, |v, i| T::load(v, W[i]) + rs.corr[i])
+    }
+
+    /// `take(stored value, i)` of each population i of cell `cell` before its collision.
+    #[inline(always)]
+    fn pre_slots<T: Copy, U>(
+        &self,
+        a: &[T],
+        rs: &RowSources,
+        x: usize,
+        cell: usize,
+        take: impl Fn(T, usize) -> U,
+    ) -> [U; Q] {
         let nx = self.params.dims.nx;
-        let mut f = [0.0; Q];
-        for i in 0..Q {
+        std::array::from_fn(|i| {
             let k = if self.swapped {
                 self.idx(OPP[i], cell)
             } else {
                 rs.at(i, x, nx)
             };
-            f[i] = T::load(a[k], W[i]) + rs.corr[i];
-        }
-        f
+            take(a[k], i)
+        })
     }
 
     /// The pre-collision populations of node (x, y, z) at the current time (streamed from the
@@ -661,15 +672,8 @@ impl Lattice {
         let Storage::F32(a, _) = &self.storage else {
             unreachable!("deviations are stored only in f32")
         };
-        let (rs, nx) = (self.row_sources(y, z), self.params.dims.nx);
+        let rs = self.row_sources(y, z);
         let c = self.params.dims.cell(x, y, z);
-        std::array::from_fn(|i| {
-            let k = if self.swapped {
-                self.idx(OPP[i], c)
-            } else {
-                rs.at(i, x, nx)
-            };
-            a.get()[k] + rs.corr[i] as f32
-        })
+        self.pre_slots(a.get(), rs, x, c, |v, i| v + rs.corr[i] as f32)
     }
 }

@@ -95,6 +95,14 @@ pub enum Precision {
 }
 
 impl Precision {
+    /// Every precision, the default first.
+    pub const ALL: [Precision; 3] = [Precision::F64, Precision::F32, Precision::F32Math];
+
+    /// The precision of a [`Precision::name`].
+    pub fn from_name(name: &str) -> Option<Precision> {
+        Precision::ALL.into_iter().find(|p| p.name() == name)
+    }
+
     /// The name in scenes, summaries and benchmark labels: `f64`, `f32` or `f32_math`.
     pub fn name(self) -> &'static str {
         match self {

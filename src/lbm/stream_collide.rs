@@ -29,7 +29,7 @@
 //! f32 (`Precision::F32Math`).
 
 use super::d3q19::{OPP, Q, W};
-use super::lanes::{Lane, Lanes, Lanes32};
+use super::lanes::{Chunk, Lane, Lanes, Lanes32};
 use super::mrt::{collide, ghost_rates, Forcing, Rates};
 use super::params::LatticeParams;
 use super::rows::RowSources;
@@ -93,11 +93,11 @@ pub(crate) fn in_place<K: Passes>(inp: &Inputs, pass: Pass, a: &mut [K::Elem]) {
 pub(crate) trait Kernel: 'static {
     type Elem: Stored;
     type S: Lane;
-    type V: Lane;
+    type V: Chunk<Self::S>;
     /// Cells per vector chunk.
     const WIDTH: usize;
-    /// The kernel collides the deviations g = f − w themselves (`mrt::collide` with
-    /// `DEV = true`: ρ = 1 + Σg), never forming f.
+    /// The kernel collides the deviations g = f − w themselves (`mrt::collide` with `dev`:
+    /// ρ = 1 + Σg), never forming f.
     const DEV: bool;
     /// The kernel's value of a stored population of weight `w`.
     fn load(v: Self::Elem, w: Real) -> Self::S;
@@ -113,15 +113,6 @@ pub(crate) trait Kernel: 'static {
     /// # Safety
     /// `p..p+WIDTH` must be writable and not accessed by anyone else meanwhile.
     unsafe fn store_v(v: Self::V, p: *mut Self::Elem, w: Real);
-    /// A chunk from its lanes.
-    fn gather(f: impl FnMut(usize) -> Self::S) -> Self::V;
-    /// Lane `l` of a chunk.
-    fn lane(v: &Self::V, l: usize) -> Self::S;
-    /// `WIDTH` consecutive f64 values (a force or rate field) in the kernel's type.
-    ///
-    /// # Safety
-    /// `p..p+WIDTH` must be readable.
-    unsafe fn reals(p: *const Real) -> Self::V;
 }
 
 /// f64 populations, f64 arithmetic, 4 cells a chunk (one AVX2 register; measured faster than
@@ -157,19 +148,6 @@ impl Kernel for Wide {
         // SAFETY: forwarded from the caller.
         unsafe { v.store_ptr(p) }
     }
-    #[inline(always)]
-    fn gather(f: impl FnMut(usize) -> Real) -> Lanes<4> {
-        Lanes(std::array::from_fn(f))
-    }
-    #[inline(always)]
-    fn lane(v: &Lanes<4>, l: usize) -> Real {
-        v.0[l]
-    }
-    #[inline(always)]
-    unsafe fn reals(p: *const Real) -> Lanes<4> {
-        // SAFETY: forwarded from the caller.
-        unsafe { Lanes::load_ptr(p) }
-    }
 }
 
 impl Kernel for Narrow {
@@ -198,19 +176,6 @@ impl Kernel for Narrow {
         // SAFETY: forwarded from the caller.
         unsafe { std::ptr::write_unaligned(p as *mut [f32; 4], a) }
     }
-    #[inline(always)]
-    fn gather(f: impl FnMut(usize) -> Real) -> Lanes<4> {
-        Lanes(std::array::from_fn(f))
-    }
-    #[inline(always)]
-    fn lane(v: &Lanes<4>, l: usize) -> Real {
-        v.0[l]
-    }
-    #[inline(always)]
-    unsafe fn reals(p: *const Real) -> Lanes<4> {
-        // SAFETY: forwarded from the caller.
-        unsafe { Lanes::load_ptr(p) }
-    }
 }
 
 impl Kernel for NarrowMath {
@@ -236,20 +201,6 @@ impl Kernel for NarrowMath {
     unsafe fn store_v(v: Lanes32<8>, p: *mut f32, _: Real) {
         // SAFETY: forwarded from the caller.
         unsafe { v.store_ptr(p) }
-    }
-    #[inline(always)]
-    fn gather(f: impl FnMut(usize) -> f32) -> Lanes32<8> {
-        Lanes32(std::array::from_fn(f))
-    }
-    #[inline(always)]
-    fn lane(v: &Lanes32<8>, l: usize) -> f32 {
-        v.0[l]
-    }
-    #[inline(always)]
-    unsafe fn reals(p: *const Real) -> Lanes32<8> {
-        // SAFETY: forwarded from the caller.
-        let a = unsafe { std::ptr::read_unaligned(p as *const [Real; 8]) };
-        Lanes32(a.map(|v| v as f32))
     }
 }
 
@@ -620,7 +571,7 @@ fn chunk<K: Kernel, const FORCE: bool, const FIELD: bool, const GUO: bool, const
         let v = match edge.wraps(p.src_shift(i), nx, width) {
             // SAFETY: see the bound above; the WIDTH slots belong to cells c..c+WIDTH only.
             None if width == full => unsafe { K::load_v(q, W[i]) },
-            wrap => K::gather(|l| {
+            wrap => V::<K>::from_fn(|l| {
                 let l = if l < width { l } else { 0 };
                 // SAFETY: as above, one lane at a time (wrapped at the row's ends).
                 K::load(unsafe { *lane_ptr(q, l, wrap) }, W[i])
@@ -637,9 +588,9 @@ fn chunk<K: Kernel, const FORCE: bool, const FIELD: bool, const GUO: bool, const
     let cells = |a: &[Real]| {
         if width == full {
             // SAFETY: the fields have one value per cell and c + WIDTH <= cells.
-            unsafe { K::reals(a.as_ptr().add(c)) }
+            unsafe { V::<K>::load_reals(a.as_ptr().add(c)) }
         } else {
-            K::gather(|l| S::<K>::splat(a[c + if l < width { l } else { 0 }]))
+            V::<K>::from_fn(|l| S::<K>::splat(a[c + if l < width { l } else { 0 }]))
         }
     };
     let force = if FORCE {
@@ -663,7 +614,7 @@ fn chunk<K: Kernel, const FORCE: bool, const FIELD: bool, const GUO: bool, const
         } else {
             for l in 0..width {
                 // SAFETY: as above, for the lanes stored (wrapped as for the reads).
-                unsafe { *lane_ptr(q, l, wrap) = K::store(K::lane(v, l), W[j]) };
+                unsafe { *lane_ptr(q, l, wrap) = K::store(v.lane(l), W[j]) };
             }
         }
     }
