@@ -151,9 +151,10 @@ pub(crate) fn density_momentum<T: Lane>(f: &[T; Q]) -> (T, [T; 3]) {
 /// With `dev` the 19 values are the deviations g_i = f_i − w_i from the rest equilibrium
 /// (ρ₀ = 1) and so is the result. The collision is the same map: the rest state is an
 /// equilibrium, so its moments cancel from every m − m_eq except where m_eq is not linear in
-/// the density, which is only through 1/ρ, taken as 1/(1 + Σg). Nothing of the size of w_i is
-/// ever formed, so an f32 kernel keeps its digits for what varies at low Mach. `dev` is a
-/// constant of each caller (the kernel's), so the branch folds.
+/// the density, which is only through 1/ρ, taken as 1/(1 + Σg). No population is ever added
+/// to its w_i, so an f32 kernel keeps its digits for what varies at low Mach (only the 1/ρ of
+/// the quadratic terms sees ρ rounded at 1). `dev` is a constant of each caller (the
+/// kernel's), so the branch folds.
 #[inline(always)]
 #[allow(non_snake_case)]
 pub(crate) fn collide<T: Lane, const GUO: bool>(
