@@ -73,6 +73,10 @@ pub struct ViscosityField {
     tri_neighbours: Vec<[u32; 3]>,
     face_normal: Vec<Vector3<Real>>,
     vertex_normal: Vec<Vector3<Real>>,
+    /// Per vertex (from `corner_start[v]` to `corner_start[v + 1]`), the (triangle, corner)
+    /// pairs at it, in triangle order.
+    corners: Vec<(u32, u8)>,
+    corner_start: Vec<u32>,
     /// Centroid and circumscribing radius (about the centroid) of each triangle.
     balls: Vec<(Vector3<Real>, Real)>,
     distance: Vec<Real>,
@@ -89,6 +93,23 @@ impl ViscosityField {
     /// `mesh` gives the connectivity (it must be closed); positions come with each update.
     pub fn new(grid: Grid, mesh: &Mesh) -> ViscosityField {
         assert!(mesh.is_closed(), "the signed distance needs a closed mesh");
+        let mut corner_start = vec![0u32; mesh.n_vertices() + 1];
+        for tri in &mesh.triangles {
+            for &v in tri {
+                corner_start[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..mesh.n_vertices() {
+            corner_start[v + 1] += corner_start[v];
+        }
+        let mut corners = vec![(0u32, 0u8); 3 * mesh.n_triangles()];
+        let mut next = corner_start.clone();
+        for (t, tri) in mesh.triangles.iter().enumerate() {
+            for (c, &v) in tri.iter().enumerate() {
+                corners[next[v as usize] as usize] = (t as u32, c as u8);
+                next[v as usize] += 1;
+            }
+        }
         ViscosityField {
             grid,
             triangles: mesh.triangles.clone(),
@@ -97,6 +118,8 @@ impl ViscosityField {
                 .collect(),
             face_normal: vec![Vector3::zeros(); mesh.n_triangles()],
             vertex_normal: vec![Vector3::zeros(); mesh.n_vertices()],
+            corners,
+            corner_start,
             balls: vec![(Vector3::zeros(), 0.0); mesh.n_triangles()],
             distance: vec![Real::INFINITY; grid.len()],
             half_width: HEAVISIDE_HALF_WIDTH,
@@ -141,7 +164,8 @@ impl ViscosityField {
 
     /// The signed distance of the last update: exact (to the mesh) for |d| < [`BAND`], +∞
     /// (not computed) beyond; inside and outside beyond the band are resolved by
-    /// [`ViscosityField::update`].
+    /// [`ViscosityField::update`]. (After an incremental band update, a node where the
+    /// Heaviside is exactly 0 or 1 may hold an earlier distance: see [`BandTracker`].)
     pub fn distance(&self) -> &[Real] {
         &self.distance
     }
@@ -150,7 +174,7 @@ impl ViscosityField {
     /// filled in parallel; each node is written by one slab only and triangles are visited
     /// in index order, so the result does not depend on the thread count.
     pub(crate) fn update_distance(&mut self, positions: &[Vector3<Real>]) {
-        self.pseudo_normals(positions);
+        self.pseudo_normals(positions, true);
         let g = self.grid;
         let plane = g.nx * g.ny;
         let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
@@ -286,7 +310,12 @@ impl ViscosityField {
                 let mut inside = d[first] < 0.0;
                 let steps = if g.periodic[0] { g.nx } else { g.nx - first };
                 for m in 0..steps {
-                    let i = (first + m) % g.nx;
+                    // (first + m) mod nx, by comparison: m < nx.
+                    let i = if first + m >= g.nx {
+                        first + m - g.nx
+                    } else {
+                        first + m
+                    };
                     if d[i].is_finite() {
                         inside = d[i] < 0.0;
                         o[i] = mu_c + (mu_a - mu_c) * heaviside_of_width(d[i] - shift, w);
@@ -322,7 +351,8 @@ impl ViscosityField {
             "the band tracker works on a box"
         );
         assert_eq!(positions.len(), global.len());
-        let moved = match &tracker.reference {
+        // The largest node displacement since the full pass, and since the last update.
+        let largest = |r: &Option<Vec<Vector3<Real>>>| match r {
             Some(r) if r.len() == global.len() => global
                 .iter()
                 .zip(r)
@@ -331,18 +361,21 @@ impl ViscosityField {
                 .sqrt(),
             _ => Real::INFINITY,
         };
-        self.pseudo_normals(positions);
+        let moved = largest(&tracker.reference);
         if moved <= TRACK_MOVE_LIMIT {
+            tracker.travel += largest(&tracker.previous);
             self.tracked_distance(tracker, origin, positions, moved);
             tracker.incremental += 1;
         } else {
+            self.pseudo_normals(positions, true);
             self.collect_distance(tracker, origin, positions);
-            match &mut tracker.reference {
-                Some(r) if r.len() == global.len() => r.copy_from_slice(global),
-                r => *r = Some(global.to_vec()),
-            }
+            copy_into(&mut tracker.reference, global);
+            tracker.travel = 0.0;
+            tracker.lower.clear();
+            tracker.lower.extend_from_slice(&tracker.candidate_distance);
             tracker.full += 1;
         }
+        copy_into(&mut tracker.previous, global);
         self.fill(mu_c, mu_a, out);
     }
 
@@ -369,7 +402,14 @@ impl ViscosityField {
         // list: d ≥ reach > BAND + TRACK_BAND_MARGIN + TRACK_CANDIDATE_MARGIN.
         let far = BAND + TRACK_BAND_MARGIN + TRACK_CANDIDATE_MARGIN + TRACK_SAFETY;
         #[allow(clippy::type_complexity)]
-        let per_slab: Vec<(Vec<[i64; 3]>, Vec<u32>, Vec<u32>, Vec<Real>, Vec<u32>)> = self
+        let per_slab: Vec<(
+            Vec<[i64; 3]>,
+            Vec<u32>,
+            Vec<u32>,
+            Vec<Real>,
+            Vec<u32>,
+            Vec<Real>,
+        )> = self
             .distance
             .par_chunks_mut(plane * SLAB)
             .zip(self.touched.par_iter_mut())
@@ -443,8 +483,14 @@ impl ViscosityField {
                 }
                 // Stable: each node's pairs stay in triangle order.
                 pairs.sort_by_key(|q| q.0);
-                let (mut nodes, mut start, mut cands, mut cdist, mut winners) =
-                    (Vec::new(), Vec::new(), Vec::new(), Vec::new(), Vec::new());
+                let (mut nodes, mut start, mut cands, mut cdist, mut winners, mut signed) = (
+                    Vec::new(),
+                    Vec::new(),
+                    Vec::new(),
+                    Vec::new(),
+                    Vec::new(),
+                    Vec::new(),
+                );
                 for group in pairs.chunk_by(|a, b| a.0 == b.0) {
                     let n = group[0].0 as usize;
                     let best = dist[n].abs();
@@ -459,6 +505,7 @@ impl ViscosityField {
                         origin[2] + k as i64,
                     ]);
                     start.push(cands.len() as u32);
+                    signed.push(dist[n]);
                     let kept = group.iter().filter(|q| q.2 < best + TRACK_CANDIDATE_MARGIN);
                     // Where to start the next update: the first candidate at the best distance
                     // (the one that set it).
@@ -472,7 +519,7 @@ impl ViscosityField {
                         dist[n as usize] = Real::INFINITY;
                     }
                 }
-                (nodes, start, cands, cdist, winners)
+                (nodes, start, cands, cdist, winners, signed)
             })
             .collect();
         tracker.nodes.clear();
@@ -480,8 +527,10 @@ impl ViscosityField {
         tracker.candidates.clear();
         tracker.winner.clear();
         tracker.candidate_distance.clear();
-        for (nodes, start, cands, cdist, winners) in per_slab {
+        tracker.last.clear();
+        for (nodes, start, cands, cdist, winners, signed) in per_slab {
             tracker.winner.extend(winners);
+            tracker.last.extend(signed.into_iter().map(|d| (d, 0.0)));
             tracker.candidate_distance.extend(cdist);
             let base = tracker.candidates.len() as u32;
             tracker.nodes.extend(nodes);
@@ -509,12 +558,15 @@ impl ViscosityField {
             }
             touched.clear();
         }
-        let (triangles, neighbours) = (&self.triangles, &self.tri_neighbours);
-        let normals = Normals {
-            neighbours,
-            face: &self.face_normal,
-            vertex: &self.vertex_normal,
+        let triangles = &self.triangles;
+        let sign_of = OnDemand {
+            triangles,
+            neighbours: &self.tri_neighbours,
+            corners: &self.corners,
+            corner_start: &self.corner_start,
+            positions,
         };
+        let (w, shift) = (self.half_width, self.shift);
         let BandTracker {
             nodes,
             start,
@@ -522,14 +574,45 @@ impl ViscosityField {
             candidate_distance,
             winner,
             values,
+            lower,
+            travel,
+            last,
             ..
         } = tracker;
+        let travel = *travel;
         values.resize(nodes.len(), (Real::INFINITY, 0));
+        // Each node's lower bounds, as a slice of its own.
+        let mut bounds = Vec::with_capacity(nodes.len());
+        let mut rest = &mut lower[..];
+        for w in start.windows(2) {
+            let (mine, tail) = rest.split_at_mut((w[1] - w[0]) as usize);
+            bounds.push(mine);
+            rest = tail;
+        }
         values
             .par_iter_mut()
+            .zip(bounds.par_iter_mut())
+            .zip(last.par_iter_mut())
             .with_min_len(256)
             .enumerate()
-            .for_each(|(m, out)| {
+            .for_each(|(m, ((out, bound), last))| {
+                // How far the node's signed distance can have moved since it was last computed
+                // exactly (`last`): no farther than the membrane has travelled since.
+                let (d_last, travel_last) = *last;
+                let reach = travel - travel_last + TRACK_SAFETY;
+                if d_last.abs() - reach >= BAND {
+                    // Still beyond the band.
+                    *out = (Real::INFINITY, winner[m]);
+                    return;
+                }
+                if d_last.abs() + reach < BAND
+                    && (d_last - shift >= w + reach || d_last - shift <= -w - reach)
+                {
+                    // Still in the band, on the same side, and where the Heaviside is exactly 0
+                    // or 1: `fill` gives this node the same viscosity from the last distance.
+                    *out = (d_last, winner[m]);
+                    return;
+                }
                 let q = nodes[m];
                 let p = Vector3::new(
                     (q[0] - origin[0]) as Real,
@@ -553,27 +636,39 @@ impl ViscosityField {
                     (cp, feature, (p - cp).norm())
                 };
                 let (mut cp, mut feature, mut best) = eval(cands[first] as usize);
+                bound[first] = best + travel;
                 let mut best_k = first;
                 for (k, &t) in cands.iter().enumerate() {
                     if k == first {
                         continue;
                     }
-                    // A triangle's distance has changed by at most `moved` since the full pass:
-                    // one that was farther than the best distance by more than that (plus the
-                    // round-off slack) can be neither closer nor tie.
-                    if was[k] - moved - TRACK_SAFETY > best {
+                    // A triangle's distance has changed by at most `moved` since the full pass,
+                    // and by at most the travel since it was last evaluated: one farther than
+                    // the best distance by more than either (plus the round-off slack) can be
+                    // neither closer nor tie.
+                    if was[k] - moved - TRACK_SAFETY > best
+                        || bound[k] - travel - TRACK_SAFETY > best
+                    {
                         continue;
                     }
                     let (q, f, d) = eval(t as usize);
+                    bound[k] = d + travel;
                     if d < best || (d == best && k < best_k) {
                         (cp, feature, best, best_k) = (q, f, d, k);
                     }
                 }
-                let t = cands[best_k] as usize;
-                *out = (
-                    normals.signed(t, &triangles[t], feature, &p, &cp, best),
-                    best_k as u32,
-                );
+                // The node cannot have changed sides while it is farther from the membrane than
+                // the membrane has travelled (the side changes only where the membrane passes
+                // through the node); nearer, the pseudo-normal test decides, as in the full
+                // pass.
+                let d = if d_last.abs() > reach {
+                    best.copysign(d_last)
+                } else {
+                    let t = cands[best_k] as usize;
+                    sign_of.signed(t, feature, &p, &cp, best)
+                };
+                *last = (d, travel);
+                *out = (d, best_k as u32);
             });
         for (w, v) in winner.iter_mut().zip(values.iter()) {
             *w = v.1;
@@ -595,7 +690,9 @@ impl ViscosityField {
         }
     }
 
-    fn pseudo_normals(&mut self, positions: &[Vector3<Real>]) {
+    /// Face normals and angle-weighted vertex normals of the membrane at `positions`, and with
+    /// `balls` each triangle's bounding ball (only the passes over all triangles need them).
+    fn pseudo_normals(&mut self, positions: &[Vector3<Real>], balls: bool) {
         self.vertex_normal.fill(Vector3::zeros());
         for (t, tri) in self.triangles.iter().enumerate() {
             let x = [
@@ -605,21 +702,49 @@ impl ViscosityField {
             ];
             let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
             self.face_normal[t] = n;
-            let c = (x[0] + x[1] + x[2]) / 3.0;
-            self.balls[t] = (
-                c,
-                (x[0] - c)
-                    .norm()
-                    .max((x[1] - c).norm())
-                    .max((x[2] - c).norm()),
-            );
+            if balls {
+                let c = (x[0] + x[1] + x[2]) / 3.0;
+                self.balls[t] = (
+                    c,
+                    (x[0] - c)
+                        .norm()
+                        .max((x[1] - c).norm())
+                        .max((x[2] - c).norm()),
+                );
+            }
+            // Edge c runs from corner c to corner c + 1. Each edge's length serves both
+            // corners at its ends: |x_c − x_(c+2)| is |x_(c+2) − x_c| bit for bit.
+            let length = [
+                (x[1] - x[0]).norm(),
+                (x[2] - x[1]).norm(),
+                (x[0] - x[2]).norm(),
+            ];
             for c in 0..3 {
                 let a = x[(c + 1) % 3] - x[c];
                 let b = x[(c + 2) % 3] - x[c];
-                let angle = a.angle(&b);
+                let angle = corner_angle(&a, &b, length[c], length[(c + 2) % 3]);
                 self.vertex_normal[tri[c] as usize] += angle * n;
             }
         }
+    }
+}
+
+/// The angle between `a` and `b` of lengths `la`, `lb`: nalgebra's `Vector3::angle` with the
+/// lengths given (the same arithmetic, so the same bits).
+#[inline(always)]
+fn corner_angle(a: &Vector3<Real>, b: &Vector3<Real>, la: Real, lb: Real) -> Real {
+    if la == 0.0 || lb == 0.0 {
+        0.0
+    } else {
+        (a.dot(b) / (la * lb)).clamp(-1.0, 1.0).acos()
+    }
+}
+
+/// `dst` holds a copy of `src` (reusing its allocation when the lengths agree).
+fn copy_into(dst: &mut Option<Vec<Vector3<Real>>>, src: &[Vector3<Real>]) {
+    match dst {
+        Some(r) if r.len() == src.len() => r.copy_from_slice(src),
+        r => *r = Some(src.to_vec()),
     }
 }
 
@@ -660,6 +785,22 @@ const TRACK_MOVE_LIMIT: Real = {
 /// bound, disagree with the distance it bounds in the last bit; a node where that decided
 /// the closest triangle would differ in the last bit of its distance. The equivalence test
 /// has not met one.)
+///
+/// What an incremental update evaluates (issue 12 item 4; each skip below is exact, not an
+/// approximation, by the same bound: no point of a triangle moves farther than its corners,
+/// so a distance to the membrane changes by at most the largest node displacement, summed
+/// over the updates since it was computed: the *travel*):
+/// - per candidate, its distance when last evaluated less the travel since is a lower bound
+///   now; a candidate whose bound exceeds the best distance so far is not evaluated;
+/// - a node whose last exact distance lies, by more than the travel since, beyond the band,
+///   or inside it where the Heaviside is exactly 0 or 1, is not evaluated: it keeps that
+///   distance, which gives it the same viscosity in [`ViscosityField::fill`] (the distance
+///   itself is then an earlier one, on the same side of the membrane and of the band's edge);
+/// - a node farther from the membrane than the travel since its last exact distance cannot
+///   have changed sides (the side changes only where the membrane passes through the node),
+///   so it keeps its sign; only nearer nodes take the pseudo-normal test, with normals
+///   computed for their closest feature alone ([`OnDemand`], the same arithmetic as
+///   `pseudo_normals`, which now runs only in full passes).
 #[derive(Clone, Debug, Default)]
 pub struct BandTracker {
     reference: Option<Vec<Vector3<Real>>>,
@@ -670,6 +811,16 @@ pub struct BandTracker {
     candidate_distance: Vec<Real>,
     /// Per node, the position in its candidates of the closest triangle of the last update.
     winner: Vec<u32>,
+    /// Node positions of the last update (full or incremental).
+    previous: Option<Vec<Vector3<Real>>>,
+    /// The sum over the updates since the full pass of each one's largest node displacement:
+    /// no point of the membrane has travelled farther since then.
+    travel: Real,
+    /// Per candidate, its distance when last evaluated plus the travel then: less the travel
+    /// now, a lower bound on its distance now.
+    lower: Vec<Real>,
+    /// Per node, its signed distance when last computed exactly and the travel then.
+    last: Vec<(Real, Real)>,
     values: Vec<(Real, u32)>,
     /// Full passes and incremental updates so far.
     pub full: u64,
@@ -705,6 +856,76 @@ impl Normals<'_> {
         d: Real,
     ) -> Real {
         let n = pseudo_normal(t, feature, tri, self.neighbours, self.face, self.vertex);
+        if (p - cp).dot(&n) >= 0.0 {
+            d
+        } else {
+            -d
+        }
+    }
+}
+
+/// The pseudo-normals of [`ViscosityField::pseudo_normals`], computed for one feature when
+/// needed from the positions (the same arithmetic in the same order, so the same bits).
+struct OnDemand<'a> {
+    triangles: &'a [[u32; 3]],
+    neighbours: &'a [[u32; 3]],
+    corners: &'a [(u32, u8)],
+    corner_start: &'a [u32],
+    positions: &'a [Vector3<Real>],
+}
+
+impl OnDemand<'_> {
+    fn corners_of(&self, t: usize) -> [Vector3<Real>; 3] {
+        let tri = self.triangles[t];
+        [
+            self.positions[tri[0] as usize],
+            self.positions[tri[1] as usize],
+            self.positions[tri[2] as usize],
+        ]
+    }
+
+    fn face(&self, t: usize) -> Vector3<Real> {
+        let x = self.corners_of(t);
+        (x[1] - x[0]).cross(&(x[2] - x[0])).normalize()
+    }
+
+    fn vertex(&self, v: usize) -> Vector3<Real> {
+        let mut sum = Vector3::zeros();
+        let range = self.corner_start[v] as usize..self.corner_start[v + 1] as usize;
+        for &(t, c) in &self.corners[range] {
+            let x = self.corners_of(t as usize);
+            let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
+            let c = c as usize;
+            let a = x[(c + 1) % 3] - x[c];
+            let b = x[(c + 2) % 3] - x[c];
+            let lb = (x[c] - x[(c + 2) % 3]).norm();
+            sum += corner_angle(&a, &b, a.norm(), lb) * n;
+        }
+        sum
+    }
+
+    /// As [`Normals::signed`].
+    fn signed(
+        &self,
+        t: usize,
+        feature: Feature,
+        p: &Vector3<Real>,
+        cp: &Vector3<Real>,
+        d: Real,
+    ) -> Real {
+        let n = match feature {
+            Feature::Face => self.face(t),
+            Feature::Vertex(v) => self.vertex(self.triangles[t][v] as usize),
+            Feature::Edge(e) => {
+                let nb = self.neighbours[t][e];
+                let other = if nb == NO_NEIGHBOUR {
+                    Vector3::zeros()
+                } else {
+                    self.face(nb as usize)
+                };
+                self.face(t) + other
+            }
+        };
         if (p - cp).dot(&n) >= 0.0 {
             d
         } else {
@@ -823,18 +1044,27 @@ mod tests {
 
     /// The band tracker against the full rebuild: a sphere stretched along a turning axis,
     /// carried across node planes (so the box moves and changes size) and jittered node by
-    /// node, 120 updates at node speeds of the shear runs (~0.02 per step, so about one full
-    /// pass in five). Claim: the same signed distance and the same viscosity at every node
-    /// of every update, bit for bit.
+    /// node, 120 updates at node speeds of ~0.02 per step (about one full pass in five) and
+    /// ~0.002 (one in about fifty, as in the shear runs), with the paper's Heaviside and with
+    /// a half width of 1 shifted by 0.5. Claim: the same viscosity at every node of every
+    /// update, bit for bit, and the same signed distance wherever the Heaviside is strictly
+    /// between 0 and 1; where it is 0 or 1 the tracker may keep an earlier distance (same side
+    /// of the membrane, same side of the band's edge: `fill` gives it the same viscosity).
     #[test]
     fn band_tracker_equals_full_rebuild() {
+        for (w, shift, speed) in [(2.0, 0.0, 1.0), (2.0, 0.0, 0.1), (1.0, 0.5, 0.1)] {
+            band_tracker_case(w, shift, speed);
+        }
+    }
+
+    fn band_tracker_case(w: Real, shift: Real, speed: Real) {
         let mesh = Mesh::icosphere(3, 5.0).unwrap();
         let (mu_c, mu_a) = (5.0 / 3.0, 1.0 / 3.0);
         let mut tracker = BandTracker::default();
         let mut fields: Option<(ViscosityField, ViscosityField)> = None;
-        let mut compared = 0usize;
+        let (mut compared, mut kept) = (0usize, 0usize);
         for step in 0..120u32 {
-            let s = step as Real;
+            let s = step as Real * speed;
             let (ang, stretch) = (0.004 * s, 1.0 + 0.0015 * s);
             let axis = Vector3::new(ang.cos(), ang.sin(), 0.0);
             let global: Vec<Vector3<Real>> = mesh
@@ -846,7 +1076,7 @@ mod tests {
                     let y = x + (stretch - 1.0) * along * axis
                         - 0.5 * (stretch - 1.0) * (x - along * axis);
                     let h = ((v as Real) * 12.9898 + s * 78.233).sin() * 43758.5453;
-                    let jitter = 0.004 * (h - h.floor() - 0.5);
+                    let jitter = 0.004 * speed * (h - h.floor() - 0.5);
                     y + Vector3::new(
                         20.3 + 0.013 * s + jitter,
                         19.7 - 0.007 * s,
@@ -867,7 +1097,12 @@ mod tests {
             });
             let g = Grid::new(size[0], size[1], size[2], [false; 3]);
             if fields.as_ref().map(|f| *f.0.grid()) != Some(g) {
-                fields = Some((ViscosityField::new(g, &mesh), ViscosityField::new(g, &mesh)));
+                let field = || {
+                    ViscosityField::new(g, &mesh)
+                        .with_half_width(w)
+                        .with_shift(shift)
+                };
+                fields = Some((field(), field()));
             }
             let (full, band) = fields.as_mut().unwrap();
             let o = Vector3::new(origin[0] as Real, origin[1] as Real, origin[2] as Real);
@@ -876,28 +1111,33 @@ mod tests {
             full.update(&local, mu_c, mu_a, &mut a);
             band.update_tracked(&mut tracker, origin, &local, &global, mu_c, mu_a, &mut b);
             for n in 0..g.len() {
-                assert_eq!(
-                    full.distance()[n].to_bits(),
-                    band.distance()[n].to_bits(),
-                    "distance, update {step}, node {n}: {} vs {}",
-                    full.distance()[n],
-                    band.distance()[n]
-                );
-                assert_eq!(
-                    a[n].to_bits(),
-                    b[n].to_bits(),
-                    "viscosity, update {step}, node {n}"
-                );
+                let (d_full, d_band) = (full.distance()[n], band.distance()[n]);
+                let case = format!("w {w}, shift {shift}, speed {speed}, update {step}, node {n}");
+                assert_eq!(a[n].to_bits(), b[n].to_bits(), "viscosity, {case}");
+                assert_eq!(d_full.is_finite(), d_band.is_finite(), "band, {case}");
+                if d_full.to_bits() != d_band.to_bits() {
+                    assert!(
+                        d_full.signum() == d_band.signum()
+                            && (d_full - shift).abs() >= w
+                            && (d_band - shift).abs() >= w
+                            && (d_full - shift).signum() == (d_band - shift).signum(),
+                        "distance, {case}: {d_full} vs {d_band}"
+                    );
+                    kept += 1;
+                }
             }
             compared += full.distance().iter().filter(|d| d.is_finite()).count();
         }
         assert!(
-            tracker.full >= 10 && tracker.incremental >= 60,
+            tracker.full >= (12.0 * speed) as u64 && tracker.incremental >= 60,
             "full {} incremental {}",
             tracker.full,
             tracker.incremental
         );
         assert!(compared > 100_000);
+        // The kept-distance path is taken (measured: 14 % of the band's node updates at
+        // speed 1, 21 % at 0.1, 53 % with the half width 1).
+        assert!(kept > compared / 20, "kept {kept} of {compared}");
     }
 
     #[test]
