@@ -606,10 +606,13 @@ impl ViscosityField {
                     return;
                 }
                 if d_last.abs() + reach < BAND
+                    && d_last.abs() > reach
                     && (d_last - shift >= w + reach || d_last - shift <= -w - reach)
                 {
-                    // Still in the band, on the same side, and where the Heaviside is exactly 0
-                    // or 1: `fill` gives this node the same viscosity from the last distance.
+                    // Still in the band, on the same side of the membrane (which a shift
+                    // larger than the half width does not imply), and where the Heaviside is
+                    // exactly 0 or 1: `fill` gives this node the same viscosity from the last
+                    // distance.
                     *out = (d_last, winner[m]);
                     return;
                 }
@@ -1046,13 +1049,19 @@ mod tests {
     /// carried across node planes (so the box moves and changes size) and jittered node by
     /// node, 120 updates at node speeds of ~0.02 per step (about one full pass in five) and
     /// ~0.002 (one in about fifty, as in the shear runs), with the paper's Heaviside and with
-    /// a half width of 1 shifted by 0.5. Claim: the same viscosity at every node of every
+    /// a half width of 1 shifted by 0.5 and by −1.4 (the jump inside, past its own width).
+    /// Claim: the same viscosity at every node of every
     /// update, bit for bit, and the same signed distance wherever the Heaviside is strictly
     /// between 0 and 1; where it is 0 or 1 the tracker may keep an earlier distance (same side
     /// of the membrane, same side of the band's edge: `fill` gives it the same viscosity).
     #[test]
     fn band_tracker_equals_full_rebuild() {
-        for (w, shift, speed) in [(2.0, 0.0, 1.0), (2.0, 0.0, 0.1), (1.0, 0.5, 0.1)] {
+        for (w, shift, speed) in [
+            (2.0, 0.0, 1.0),
+            (2.0, 0.0, 0.1),
+            (1.0, 0.5, 0.1),
+            (1.0, -1.4, 0.1),
+        ] {
             band_tracker_case(w, shift, speed);
         }
     }
