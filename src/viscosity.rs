@@ -1049,7 +1049,8 @@ mod tests {
     /// carried across node planes (so the box moves and changes size) and jittered node by
     /// node, 120 updates at node speeds of ~0.02 per step (about one full pass in five) and
     /// ~0.002 (one in about fifty, as in the shear runs), with the paper's Heaviside and with
-    /// a half width of 1 shifted by 0.5 and by −1.4 (the jump inside, past its own width).
+    /// a half width of 1 shifted by 0.5 and by −1.4 (the jump inside, past its own width), and
+    /// of 0.4 shifted by the hydrodynamic interface's 0.492 (outside, past its width).
     /// Claim: the same viscosity at every node of every
     /// update, bit for bit, and the same signed distance wherever the Heaviside is strictly
     /// between 0 and 1; where it is 0 or 1 the tracker may keep an earlier distance (same side
@@ -1061,6 +1062,7 @@ mod tests {
             (2.0, 0.0, 0.1),
             (1.0, 0.5, 0.1),
             (1.0, -1.4, 0.1),
+            (0.4, 0.492, 0.1),
         ] {
             band_tracker_case(w, shift, speed);
         }
@@ -1145,7 +1147,7 @@ mod tests {
         );
         assert!(compared > 100_000);
         // The kept-distance path is taken (measured: 14 % of the band's node updates at
-        // speed 1, 21 % at 0.1, 53 % with the half width 1).
+        // speed 1, 21 % at 0.1, 53 %, 77 % and 79 % with the narrower Heavisides).
         assert!(kept > compared / 20, "kept {kept} of {compared}");
     }
 
