@@ -584,8 +584,8 @@ impl ViscosityField {
         // Each node's lower bounds, as a slice of its own.
         let mut bounds = Vec::with_capacity(nodes.len());
         let mut rest = &mut lower[..];
-        for w in start.windows(2) {
-            let (mine, tail) = rest.split_at_mut((w[1] - w[0]) as usize);
+        for pair in start.windows(2) {
+            let (mine, tail) = rest.split_at_mut((pair[1] - pair[0]) as usize);
             bounds.push(mine);
             rest = tail;
         }
