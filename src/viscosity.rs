@@ -93,23 +93,7 @@ impl ViscosityField {
     /// `mesh` gives the connectivity (it must be closed); positions come with each update.
     pub fn new(grid: Grid, mesh: &Mesh) -> ViscosityField {
         assert!(mesh.is_closed(), "the signed distance needs a closed mesh");
-        let mut corner_start = vec![0u32; mesh.n_vertices() + 1];
-        for tri in &mesh.triangles {
-            for &v in tri {
-                corner_start[v as usize + 1] += 1;
-            }
-        }
-        for v in 0..mesh.n_vertices() {
-            corner_start[v + 1] += corner_start[v];
-        }
-        let mut corners = vec![(0u32, 0u8); 3 * mesh.n_triangles()];
-        let mut next = corner_start.clone();
-        for (t, tri) in mesh.triangles.iter().enumerate() {
-            for (c, &v) in tri.iter().enumerate() {
-                corners[next[v as usize] as usize] = (t as u32, c as u8);
-                next[v as usize] += 1;
-            }
-        }
+        let (corner_start, corners) = mesh.corner_incidence();
         ViscosityField {
             grid,
             triangles: mesh.triangles.clone(),
@@ -703,7 +687,7 @@ impl ViscosityField {
                 positions[tri[1] as usize],
                 positions[tri[2] as usize],
             ];
-            let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
+            let n = unit_normal(&x);
             self.face_normal[t] = n;
             if balls {
                 let c = (x[0] + x[1] + x[2]) / 3.0;
@@ -730,6 +714,13 @@ impl ViscosityField {
             }
         }
     }
+}
+
+/// The outward unit normal of the triangle with corners `x` (counter-clockwise seen from
+/// outside): one expression for `pseudo_normals` and [`OnDemand`], so both have its bits.
+#[inline(always)]
+fn unit_normal(x: &[Vector3<Real>; 3]) -> Vector3<Real> {
+    (x[1] - x[0]).cross(&(x[2] - x[0])).normalize()
 }
 
 /// The angle between `a` and `b` of lengths `la`, `lb`: nalgebra's `Vector3::angle` with the
@@ -888,8 +879,7 @@ impl OnDemand<'_> {
     }
 
     fn face(&self, t: usize) -> Vector3<Real> {
-        let x = self.corners_of(t);
-        (x[1] - x[0]).cross(&(x[2] - x[0])).normalize()
+        unit_normal(&self.corners_of(t))
     }
 
     fn vertex(&self, v: usize) -> Vector3<Real> {
@@ -897,7 +887,7 @@ impl OnDemand<'_> {
         let range = self.corner_start[v] as usize..self.corner_start[v + 1] as usize;
         for &(t, c) in &self.corners[range] {
             let x = self.corners_of(t as usize);
-            let n = (x[1] - x[0]).cross(&(x[2] - x[0])).normalize();
+            let n = unit_normal(&x);
             let c = c as usize;
             let a = x[(c + 1) % 3] - x[c];
             let b = x[(c + 2) % 3] - x[c];

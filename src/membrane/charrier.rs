@@ -108,23 +108,7 @@ impl Membrane {
         };
         let n = reference.n_vertices();
         let nt = reference.n_triangles();
-        let mut incidence_start = vec![0u32; n + 1];
-        for t in &reference.triangles {
-            for &v in t {
-                incidence_start[v as usize + 1] += 1;
-            }
-        }
-        for v in 0..n {
-            incidence_start[v + 1] += incidence_start[v];
-        }
-        let mut fill = incidence_start.clone();
-        let mut incidence = vec![(0u32, 0u8); 3 * nt];
-        for (e, t) in reference.triangles.iter().enumerate() {
-            for (i, &v) in t.iter().enumerate() {
-                incidence[fill[v as usize] as usize] = (e as u32, i as u8);
-                fill[v as usize] += 1;
-            }
-        }
+        let (incidence_start, incidence) = reference.corner_incidence();
         Ok(Membrane {
             tri_forces: vec![[Vector3::zeros(); 3]; nt],
             incidence_start,

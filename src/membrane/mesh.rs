@@ -289,6 +289,31 @@ impl Mesh {
         &self.ring[self.ring_offsets[v] as usize..self.ring_offsets[v + 1] as usize]
     }
 
+    /// The corners at each vertex in compressed rows: for vertex v,
+    /// `corners[start[v]..start[v + 1]]` are its (triangle, corner) pairs in increasing
+    /// triangle order, the order in which a serial loop over triangles meets them (so a
+    /// per-vertex sum over them has that loop's bits). Returns `(start, corners)`.
+    pub(crate) fn corner_incidence(&self) -> (Vec<u32>, Vec<(u32, u8)>) {
+        let mut start = vec![0u32; self.n_vertices() + 1];
+        for t in &self.triangles {
+            for &v in t {
+                start[v as usize + 1] += 1;
+            }
+        }
+        for v in 0..self.n_vertices() {
+            start[v + 1] += start[v];
+        }
+        let mut next = start.clone();
+        let mut corners = vec![(0u32, 0u8); 3 * self.n_triangles()];
+        for (t, tri) in self.triangles.iter().enumerate() {
+            for (c, &v) in tri.iter().enumerate() {
+                corners[next[v as usize] as usize] = (t as u32, c as u8);
+                next[v as usize] += 1;
+            }
+        }
+        (start, corners)
+    }
+
     /// Triangles across the edges `(t[0], t[1])`, `(t[1], t[2])`, `(t[2], t[0])`.
     pub(crate) fn triangle_neighbours(&self, t: usize) -> [u32; 3] {
         self.tri_neighbours[t]
