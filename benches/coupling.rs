@@ -95,6 +95,35 @@ fn overhead(c: &mut Criterion) {
         g.bench_function(format!("a{a}/V1/coupled_step_again"), |b| {
             b.iter(|| v1.advance().unwrap())
         });
+        // The surcharge measured step by step: a V = 1 and a V = 5 coupled step one after
+        // the other (which goes first alternates), so the machine's drift, which moves the
+        // separate figures above by up to 50 % between rounds here, falls on both alike.
+        // Criterion times the V = 5 step's excess over its V = 1 neighbour; the ratio of the
+        // sums over every paired step it ran (warm-up included) is printed after it.
+        let sums = std::cell::Cell::new((0u64, Duration::ZERO, Duration::ZERO));
+        g.bench_function(format!("a{a}/V5_minus_V1/paired"), |b| {
+            b.iter_custom(|iters| {
+                let (mut n, mut t1, mut t5) = sums.get();
+                let (mut sum1, mut sum5) = (Duration::ZERO, Duration::ZERO);
+                for i in 0..iters {
+                    let (d1, d5) = paired_steps(&mut v1, &mut v5, (n + i) % 2 == 0);
+                    sum1 += d1;
+                    sum5 += d5;
+                }
+                n += iters;
+                t1 += sum1;
+                t5 += sum5;
+                sums.set((n, t1, t5));
+                sum5.saturating_sub(sum1)
+            })
+        });
+        let (n, t1, t5) = sums.get();
+        eprintln!(
+            "a{a}: V = 5 / V = 1 coupled step, paired step by step over {n} pairs: {:.3} (means: V = 1 {:.3} ms, V = 5 {:.3} ms)",
+            t5.as_secs_f64() / t1.as_secs_f64(),
+            1e3 * t1.as_secs_f64() / n as f64,
+            1e3 * t5.as_secs_f64() / n as f64,
+        );
         // Where the coupling's time goes inside a run: every iteration is a whole coupled
         // step (the lattice step in between leaves the caches as in a run) and only the
         // named phase is timed.
@@ -146,6 +175,22 @@ impl Phase {
             Phase::Viscosity => "viscosity",
             Phase::Lattice => "lattice_step",
         }
+    }
+}
+
+/// One coupled step of `v1` and one of `v5`, `v1` first if `v1_first`: their times.
+fn paired_steps(v1: &mut Simulation, v5: &mut Simulation, v1_first: bool) -> (Duration, Duration) {
+    let step = |s: &mut Simulation| {
+        let t0 = Instant::now();
+        s.advance().unwrap();
+        t0.elapsed()
+    };
+    if v1_first {
+        let d1 = step(v1);
+        (d1, step(v5))
+    } else {
+        let d5 = step(v5);
+        (step(v1), d5)
     }
 }
 
