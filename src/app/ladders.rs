@@ -93,7 +93,8 @@ fn cases(full: bool) -> Vec<Case> {
                 10.0,
                 8.0,
                 8.0,
-                &[4.0, 5.0, 6.0, 8.0, 10.0],
+                // a = 12.5: through a = 6, 8, 10 its kτ_r order was 0.9 (session 22).
+                &[4.0, 5.0, 6.0, 8.0, 10.0, 12.5],
             ),
             // The kernel-width test: the 3-point kernel at 3/4 of the cosine's radii.
             Case {
