@@ -652,7 +652,7 @@ impl ViscosityField {
                     best.copysign(d_last)
                 } else {
                     let t = cands[best_k] as usize;
-                    sign_of.signed(t, feature, &p, &cp, best)
+                    sign_of.signed(t, &sign_of.triangles[t], feature, &p, &cp, best)
                 };
                 *last = (d, travel);
                 *out = (d, best_k as u32);
@@ -828,15 +828,32 @@ impl BandTracker {
     }
 }
 
-/// The mesh's angle-weighted pseudo-normals: what gives a distance its sign.
-#[derive(Clone, Copy)]
-struct Normals<'a> {
-    neighbours: &'a [[u32; 3]],
-    face: &'a [Vector3<Real>],
-    vertex: &'a [Vector3<Real>],
-}
+/// Where a distance's sign comes from: the mesh's unit face normals and angle-weighted
+/// vertex normals, stored ([`Normals`]) or computed when asked ([`OnDemand`]), with the same
+/// bits either way.
+trait NormalSource {
+    fn face(&self, t: usize) -> Vector3<Real>;
+    fn vertex(&self, v: usize) -> Vector3<Real>;
+    fn neighbours(&self) -> &[[u32; 3]];
 
-impl Normals<'_> {
+    /// The angle-weighted pseudo-normal of the feature of triangle `t` (corners `tri`).
+    #[inline(always)]
+    fn pseudo_normal(&self, t: usize, tri: &[u32; 3], feature: Feature) -> Vector3<Real> {
+        match feature {
+            Feature::Face => self.face(t),
+            Feature::Vertex(v) => self.vertex(tri[v] as usize),
+            Feature::Edge(e) => {
+                let nb = self.neighbours()[t][e];
+                let other = if nb == NO_NEIGHBOUR {
+                    Vector3::zeros()
+                } else {
+                    self.face(nb as usize)
+                };
+                self.face(t) + other
+            }
+        }
+    }
+
     /// `d` = |p − cp| with the sign of (p − cp)·n, n the pseudo-normal of the feature of
     /// triangle `t` closest to `p` (positive outside).
     #[inline(always)]
@@ -849,12 +866,35 @@ impl Normals<'_> {
         cp: &Vector3<Real>,
         d: Real,
     ) -> Real {
-        let n = pseudo_normal(t, feature, tri, self.neighbours, self.face, self.vertex);
-        if (p - cp).dot(&n) >= 0.0 {
+        if (p - cp).dot(&self.pseudo_normal(t, tri, feature)) >= 0.0 {
             d
         } else {
             -d
         }
+    }
+}
+
+/// The pseudo-normals of [`ViscosityField::pseudo_normals`], stored for every triangle and
+/// vertex.
+#[derive(Clone, Copy)]
+struct Normals<'a> {
+    neighbours: &'a [[u32; 3]],
+    face: &'a [Vector3<Real>],
+    vertex: &'a [Vector3<Real>],
+}
+
+impl NormalSource for Normals<'_> {
+    #[inline(always)]
+    fn face(&self, t: usize) -> Vector3<Real> {
+        self.face[t]
+    }
+    #[inline(always)]
+    fn vertex(&self, v: usize) -> Vector3<Real> {
+        self.vertex[v]
+    }
+    #[inline(always)]
+    fn neighbours(&self) -> &[[u32; 3]] {
+        self.neighbours
     }
 }
 
@@ -877,7 +917,9 @@ impl OnDemand<'_> {
             self.positions[tri[2] as usize],
         ]
     }
+}
 
+impl NormalSource for OnDemand<'_> {
     fn face(&self, t: usize) -> Vector3<Real> {
         unit_normal(&self.corners_of(t))
     }
@@ -897,58 +939,8 @@ impl OnDemand<'_> {
         sum
     }
 
-    /// As [`Normals::signed`].
-    fn signed(
-        &self,
-        t: usize,
-        feature: Feature,
-        p: &Vector3<Real>,
-        cp: &Vector3<Real>,
-        d: Real,
-    ) -> Real {
-        let n = match feature {
-            Feature::Face => self.face(t),
-            Feature::Vertex(v) => self.vertex(self.triangles[t][v] as usize),
-            Feature::Edge(e) => {
-                let nb = self.neighbours[t][e];
-                let other = if nb == NO_NEIGHBOUR {
-                    Vector3::zeros()
-                } else {
-                    self.face(nb as usize)
-                };
-                self.face(t) + other
-            }
-        };
-        if (p - cp).dot(&n) >= 0.0 {
-            d
-        } else {
-            -d
-        }
-    }
-}
-
-/// The angle-weighted pseudo-normal of the closest feature of triangle `t`.
-#[inline(always)]
-fn pseudo_normal(
-    t: usize,
-    feature: Feature,
-    tri: &[u32; 3],
-    neighbours: &[[u32; 3]],
-    face_normal: &[Vector3<Real>],
-    vertex_normal: &[Vector3<Real>],
-) -> Vector3<Real> {
-    match feature {
-        Feature::Face => face_normal[t],
-        Feature::Vertex(v) => vertex_normal[tri[v] as usize],
-        Feature::Edge(e) => {
-            let nb = neighbours[t][e];
-            let other = if nb == NO_NEIGHBOUR {
-                Vector3::zeros()
-            } else {
-                face_normal[nb as usize]
-            };
-            face_normal[t] + other
-        }
+    fn neighbours(&self) -> &[[u32; 3]] {
+        self.neighbours
     }
 }
 
