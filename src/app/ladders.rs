@@ -75,7 +75,9 @@ fn cases(full: bool) -> Vec<Case> {
                 0.0,
                 5.0,
                 16.0,
-                &[4.0, 5.0, 6.0, 8.0, 10.0],
+                // a = 12.5: D's limit through a = 6, 8, 10 (0.528 ± 0.025 by the GCI)
+                // brackets R&P's 0.50; one more radius narrows it.
+                &[4.0, 5.0, 6.0, 8.0, 10.0, 12.5],
             ),
             c(
                 "V=5 Ca=0.05",
