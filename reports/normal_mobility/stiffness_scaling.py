@@ -1,0 +1,124 @@
+#!/usr/bin/env python3
+"""Table 1's recovery times scaled by a model that also moves bending and membrane viscosity
+to the marker radius.
+
+Usage (from the repository root):
+
+    python3 reports/normal_mobility/stiffness_scaling.py > reports/normal_mobility/stiffness_scaling.md
+
+`table1_scaling.py` scales each member's kτ by r_inf · a/a_m: the shell of marker radius
+a_m = a − δ moves r_inf times as fast as a continuum shell, and a continuum capsule of radius
+a_m with the scene's E_s (set from Ca at the target radius a) relaxes a_m/a times as fast as
+one of radius a. That holds for the elastic capsule and fails with bending (it over-corrects).
+But the scene's E_B (= Eb a² E_s) and μ_s (= η a μ_c) are set at the target radius too, and
+they do not scale like E_s. For the shape mode that recovers, with x = a/a_m,
+
+    τ(R) = (c_f μ / r + c_m μ_s / R) / (c_e E_s / R + c_b E_B / R³)
+
+(fluid drag ∝ μ with the shell's mobility r, membrane drag ∝ μ_s/R, elastic stiffness ∝ E_s/R,
+bending ∝ E_B/R³; the fluid's drag taken at the shell's radius, as in table1_scaling), so
+the target's time is the lattice's times
+
+    F = [(1 + m) / (1/r_inf + m x)] · [(x + β x³) / (1 + β)],
+
+with β = c_b E_B / (c_e E_s a²) the bending stiffness over the elastic one at the target radius
+and m = c_m μ_s / (c_f μ a) the membrane drag over the fluid's. β = m = 0 gives
+table1_scaling's r_inf · x. β and m are read from the capsules' own ratios at the largest
+radius, not from the radii being compared: β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0 (the
+model makes β independent of V: the script prints it at each V); m = kτ_r(η)/kτ_r(η = 0) − 1 at
+Eb = 0, the same V, from the values scaled with this model at the largest radius (a fixed
+point, a few iterations). If the model holds, the scaled kτ_r does not depend on a. The a = 12.5 members are on 5120
+triangles, the a = 5 and 8 members on 1280: the last column compares one mesh.
+kτ_s is not a relaxation of one mode (the response runs through the whole shear), so it is
+not scaled here.
+"""
+import os
+import sys
+
+sys.path.insert(0, os.path.dirname(os.path.abspath(__file__)))
+import table1_scaling as t1  # noqa: E402
+
+ROWS = [
+    ("Ca = 0.05", {0.0: ["radius_ca0.05_eb0", "a12.5_one_v_ca0.05_eb0"],
+                   0.025: ["radius_ca0.05_eb0.025", "a12.5_one_v_ca0.05_eb0.025"]}),
+]
+
+
+def factor(r, x, beta, m):
+    return (1 + m) / (1 / r + m * x) * (x + beta * x ** 3) / (1 + beta)
+
+
+def collect(folders, r_of):
+    """{(V, eta): [(a, r_inf, x, kt_r)]}, radii ascending."""
+    out = {}
+    for folder in folders:
+        for a, v, eta, _kts, ktr in t1.members(folder):
+            am = round(a - t1.OFFSET, 3)
+            out.setdefault((v, eta), []).append((a, r_of[(am, v)], a / am, ktr))
+    return {k: sorted(v) for k, v in out.items()}
+
+
+def main():
+    r_of = t1.mobility()
+    print("# Table 1's recovery times with bending and membrane viscosity at the marker radius\n")
+    print("`python3 reports/normal_mobility/stiffness_scaling.py` (the model in its docstring).\n")
+    for title, by_eb in ROWS:
+        data = {eb: collect(f, r_of) for eb, f in by_eb.items()}
+        # beta from the largest radius of each V at eta = 0 (both values scaled with beta = 0,
+        # m = 0 there: the elastic model, which holds at Eb = 0, eta = 0).
+        betas = {}
+        for (v, eta), rows in data[0.025].items():
+            if eta != 0.0 or (v, 0.0) not in data[0.0]:
+                continue
+            e = data[0.0][(v, 0.0)][-1]
+            b = rows[-1]
+            a_common = min(e[0], b[0])
+            e = [r for r in data[0.0][(v, 0.0)] if r[0] == a_common][0]
+            b = [r for r in rows if r[0] == a_common][0]
+            betas[v] = (e[3] * factor(e[1], e[2], 0, 0)) / (b[3] * factor(b[1], b[2], 0, 0)) - 1
+        beta = sum(betas.values()) / len(betas)
+        print(f"## {title}\n")
+        print("β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0, scaled elastic, at the largest common radius: "
+              + ", ".join(f"V = {v}: {b:.3f}" for v, b in sorted(betas.items()))
+              + f"; used: their mean {beta:.3f}.\n")
+        for eb in sorted(data):
+            bt = beta if eb > 0 else 0.0
+            table = data[eb]
+            # m per (V, eta) from the largest radius, a fixed point of the model's scaling.
+            ms = {}
+            for (v, eta), rows in table.items():
+                if eta == 0.0:
+                    continue
+                base = table[(v, 0.0)]
+                m = 0.0
+                for _ in range(50):
+                    a_top = rows[-1]
+                    b_same = [r for r in base if r[0] == a_top[0]][0]
+                    num = a_top[3] * factor(a_top[1], a_top[2], bt, m)
+                    den = b_same[3] * factor(b_same[1], b_same[2], bt, 0.0)
+                    m = num / den - 1
+                ms[(v, eta)] = m
+            print(f"### Eb = {eb}\n")
+            print("| V | η | m | a | kτ_r raw | r_inf · a/a_m | this model | spread raw / r_inf · a/a_m / this model | the same over a = 5, 8 (one mesh) |")
+            print("|---|---|---|---|---|---|---|---|---|")
+            for (v, eta) in sorted(table):
+                rows = table[(v, eta)]
+                m = ms.get((v, eta), 0.0)
+                raw = [r[3] for r in rows]
+                old = [r[3] * factor(r[1], r[2], 0, 0) for r in rows]
+                new = [r[3] * factor(r[1], r[2], bt, m) for r in rows]
+                low = [k for k, r in enumerate(rows) if r[0] <= 8.0]
+
+                def three(vals):
+                    return " / ".join(f"{t1.spread(v):.1f} %" for v in vals)
+
+                for k, r in enumerate(rows):
+                    tail = (three([raw, old, new]) + " | " + three([[v[i] for i in low] for v in (raw, old, new)])
+                            if k == 0 else " | ")
+                    mm = f"{m:.3f}" if k == 0 else ""
+                    print(f"| {v} | {eta} | {mm} | {r[0]} | {raw[k]:.4f} | {old[k]:.4f} | {new[k]:.4f} | {tail} |")
+            print()
+
+
+if __name__ == "__main__":
+    main()
