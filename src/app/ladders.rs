@@ -4,8 +4,9 @@
 //! convergence index of the finest run (Celik et al. 2008, [`crate::analysis::convergence::gci`]).
 //!
 //! Four cases, the paper's box 10a × 10a × 8a, Re = 0.05, τ = 2, the cosine kernel, mesh level
-//! 3 at every radius (so the ladder refines the lattice only; the mesh's own part was measured
-//! in `reports/bias/`: −0.0003 in D at a = 8), with the radius correction of the default scene
+//! 3 at every radius below 12.5 (so the ladder refines the lattice only; the mesh's own part was
+//! measured in `reports/bias/`: −0.0003 in D at a = 8) and level 4 at a = 12.5 (`bias::scene`:
+//! level 3's edge would be 1.9 lattice spacings there), with the radius correction of the default scene
 //! (markers at a − δ, δ from `reports/hydrodynamic_radius/`):
 //!
 //! - elastic, Ca = 0.05, V = 1 (the runs of `reports/bias/`'s radius ladder; a = 10 added;
@@ -532,7 +533,7 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     );
     let _ = writeln!(
         md,
-        "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), mesh level fixed over each ladder; the radius a refines the lattice only. Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
+        "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), the tier's mesh level (3 in the full tier, 2 in the quick one) below a = 12.5, where the radius a refines the lattice only, and level 4 at a ≥ 12.5 (level 3's edge would be 1.9 lattice spacings there). Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
         crate::ibm::hydrodynamic::COSINE_OFFSET
     );
     if !s.missing.is_empty() {
