@@ -24,8 +24,9 @@ the target's time is the lattice's times
 with β = c_b E_B / (c_e E_s a²) the bending stiffness over the elastic one at the target radius
 and m = c_m μ_s / (c_f μ a) the membrane drag over the fluid's. β = m = 0 gives
 table1_scaling's r_inf · x. β and m are read from the capsules' own ratios at the largest
-radius, not from the radii being compared: β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0 (the
-model makes β independent of V: the script prints it at each V); m = kτ_r(η)/kτ_r(η = 0) − 1 at
+radius, not from the radii being compared: β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0,
+both scaled by the model (a fixed point; the model makes β independent of V: the script prints
+it at each V); m = kτ_r(η)/kτ_r(η = 0) − 1 at
 Eb = 0, the same V, from the values scaled with this model at the largest radius (a fixed
 point, a few iterations). If the model holds, the scaled kτ_r does not depend on a. The a = 12.5 members are on 5120
 triangles, the a = 5 and 8 members on 1280: the last column compares one mesh.
@@ -64,8 +65,9 @@ def main():
     print("`python3 reports/normal_mobility/stiffness_scaling.py` (the model in its docstring).\n")
     for title, by_eb in ROWS:
         data = {eb: collect(f, r_of) for eb, f in by_eb.items()}
-        # beta from the largest radius of each V at eta = 0 (both values scaled with beta = 0,
-        # m = 0 there: the elastic model, which holds at Eb = 0, eta = 0).
+        # beta from the largest common radius of each V at eta = 0: the elastic member scaled
+        # with beta = m = 0 (the elastic model, which holds at Eb = 0, eta = 0), the bending
+        # member with the beta being found.
         betas = {}
         for (v, eta), rows in data[0.025].items():
             if eta != 0.0 or (v, 0.0) not in data[0.0]:
@@ -75,10 +77,13 @@ def main():
             a_common = min(e[0], b[0])
             e = [r for r in data[0.0][(v, 0.0)] if r[0] == a_common][0]
             b = [r for r in rows if r[0] == a_common][0]
-            betas[v] = (e[3] * factor(e[1], e[2], 0, 0)) / (b[3] * factor(b[1], b[2], 0, 0)) - 1
+            beta = 0.0
+            for _ in range(50):  # a fixed point: the bending member scaled with its own beta
+                beta = (e[3] * factor(e[1], e[2], 0, 0)) / (b[3] * factor(b[1], b[2], beta, 0)) - 1
+            betas[v] = beta
         beta = sum(betas.values()) / len(betas)
         print(f"## {title}\n")
-        print("β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0, scaled elastic, at the largest common radius: "
+        print("β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) − 1 at η = 0, each scaled by the model, at the largest common radius: "
               + ", ".join(f"V = {v}: {b:.3f}" for v, b in sorted(betas.items()))
               + f"; used: their mean {beta:.3f}.\n")
         for eb in sorted(data):
