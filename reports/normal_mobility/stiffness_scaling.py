@@ -28,7 +28,9 @@ radius, not from the radii being compared: β = kτ_r(Eb = 0)/kτ_r(Eb = 0.025) 
 both scaled by the model (a fixed point; the model makes β independent of V: the script prints
 it at each V); m = kτ_r(η)/kτ_r(η = 0) − 1 at
 Eb = 0, the same V, from the values scaled with this model at the largest radius (a fixed
-point, a few iterations). If the model holds, the scaled kτ_r does not depend on a. The a = 12.5 members are on 5120
+point, a few iterations). If the model holds, the scaled kτ_r does not depend on a. Last, the
+runs of `eb_at_marker/` and `mu_s_at_marker/` (E_B or μ_s put at the marker radius in the
+scene) against what the model predicts for them from the standard members. The a = 12.5 members are on 5120
 triangles, the a = 5 and 8 members on 1280: the last column compares one mesh.
 kτ_s is not a relaxation of one mode (the response runs through the whole shear), so it is
 not scaled here.
@@ -45,8 +47,18 @@ ROWS = [
 ]
 
 
-def factor(r, x, beta, m):
-    return (1 + m) / (1 / r + m * x) * (x + beta * x ** 3) / (1 + beta)
+def factor(r, x, beta, m, moved=()):
+    """The target's time over the lattice's. `moved` names the moduli the run set at the
+    marker radius instead of the target one ("E_B": Eb (a_m/a)², "mu_s": η a_m/a): their
+    factor of x is then gone."""
+    xb = 1.0 if "E_B" in moved else x ** 2
+    xm = 1.0 if "mu_s" in moved else x
+    return (1 + m) / (1 / r + m * xm) * (x + beta * x * xb) / (1 + beta)
+
+
+# Runs with a modulus put at the marker radius (the test of Result 5), by folder and modulus.
+MOVED = [("reports/normal_mobility/eb_at_marker", "E_B"),
+         ("reports/normal_mobility/mu_s_at_marker", "mu_s")]
 
 
 def collect(folders, r_of):
@@ -63,6 +75,7 @@ def main():
     r_of = t1.mobility()
     print("# Table 1's recovery times with bending and membrane viscosity at the marker radius\n")
     print("`python3 reports/normal_mobility/stiffness_scaling.py` (the model in its docstring).\n")
+    models = {}
     for title, by_eb in ROWS:
         data = {eb: collect(f, r_of) for eb, f in by_eb.items()}
         # beta from the largest common radius of each V at eta = 0: the elastic member scaled
@@ -103,6 +116,7 @@ def main():
                     den = b_same[3] * factor(b_same[1], b_same[2], bt, 0.0)
                     m = num / den - 1
                 ms[(v, eta)] = m
+            models[eb] = (bt, ms, table)
             print(f"### Eb = {eb}\n")
             print("| V | η | m | a | kτ_r raw | r_inf · a/a_m | this model | spread raw / r_inf · a/a_m / this model | the same over a = 5, 8 (one mesh) |")
             print("|---|---|---|---|---|---|---|---|---|")
@@ -123,6 +137,40 @@ def main():
                     mm = f"{m:.3f}" if k == 0 else ""
                     print(f"| {v} | {eta} | {mm} | {r[0]} | {raw[k]:.4f} | {old[k]:.4f} | {new[k]:.4f} | {tail} |")
             print()
+    marker_runs(models, r_of)
+
+
+def marker_runs(models, r_of):
+    """Each run with a modulus at the marker radius against the model's prediction: the
+    standard member at the same a, V and target moduli, scaled to the target by the model,
+    then taken back to the lattice with that modulus moved."""
+    print("## Runs with a modulus at the marker radius (Ca = 0.05)\n")
+    print("| run | a | V | Eb, η of the target | raw kτ_r | predicted | deviation | scaled by the model | the standard member: raw, scaled |")
+    print("|---|---|---|---|---|---|---|---|---|")
+    import glob
+    import json
+    for folder, modulus in MOVED:
+        for p in sorted(glob.glob(os.path.join(t1.ROOT, folder, "*/summary.json"))):
+            s = json.load(open(p))
+            sc = s["scene"]
+            a, ph = sc["capsule"]["radius"], sc["physics"]
+            am = round(a - t1.OFFSET, 3)
+            x = a / am
+            eb = ph["Eb"] * (x ** 2 if modulus == "E_B" else 1.0)
+            eta = ph["eta"] * (x if modulus == "mu_s" else 1.0)
+            eb, eta = round(eb, 4), round(eta, 3)
+            bt, ms, table = models[eb]
+            m = ms.get((ph["V"], eta), 0.0)
+            std = [row for row in table[(ph["V"], eta)] if row[0] == a][0]
+            r = r_of[(am, ph["V"])]
+            target = std[3] * factor(r, x, bt, m)
+            f = factor(r, x, bt, m, (modulus,))
+            pred = target / f
+            ktr = s["recovery_fit"]["k_tau"]
+            print(f"| {os.path.relpath(os.path.dirname(p), t1.ROOT)} | {a} | {ph['V']} | {eb}, {eta} | "
+                  f"{ktr:.4f} | {pred:.4f} | {100 * (ktr / pred - 1):+.2f} % | {ktr * f:.4f} | "
+                  f"{std[3]:.4f}, {target:.4f} |")
+    print()
 
 
 if __name__ == "__main__":
