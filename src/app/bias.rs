@@ -168,6 +168,22 @@ fn plan(full: bool) -> Plan {
     }
 }
 
+/// The mesh level of a study run at radius `a`: the study's `level`, raised to
+/// [`FINE_MESH_LEVEL`] from [`FINE_MESH_RADIUS`] on (a level-3 mesh's edge would be 1.9
+/// lattice spacings at a = 12.5).
+pub(crate) fn mesh_level(a: Real, level: u32) -> u32 {
+    if a >= FINE_MESH_RADIUS {
+        level.max(FINE_MESH_LEVEL)
+    } else {
+        level
+    }
+}
+
+/// See [`mesh_level`].
+pub(crate) const FINE_MESH_RADIUS: Real = 12.5;
+/// See [`mesh_level`].
+pub(crate) const FINE_MESH_LEVEL: u32 = 4;
+
 /// The base scene of the study: the paper's capsule at radius `a` and capillary number `ca`.
 pub(crate) fn scene(
     a: Real,
@@ -177,7 +193,7 @@ pub(crate) fn scene(
     recovery: Real,
     corr: &str,
 ) -> toml::Table {
-    let level = if a >= 12.5 { level.max(4) } else { level };
+    let level = mesh_level(a, level);
     let text = format!(
         "[capsule]\nradius = {a:?}\nmesh_level = {level}\n[physics]\nCa = {ca:?}\n[protocol]\nshear_kt = {shear:?}\nrecovery_kt = {recovery:?}\n[numerics]\ntau = 2.0\nradius_correction = \"{corr}\"\n[output]\ncheckpoint_every_kt = 1.0\n"
     );

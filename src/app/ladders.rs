@@ -533,8 +533,12 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     );
     let _ = writeln!(
         md,
-        "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), the tier's mesh level (3 in the full tier, 2 in the quick one) below a = 12.5, where the radius a refines the lattice only, and level 4 at a ≥ 12.5 (level 3's edge would be 1.9 lattice spacings there). Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
-        crate::ibm::hydrodynamic::COSINE_OFFSET
+        "Box 10a × 10a × 8a, Re = 0.05, τ = 2, cosine kernel, markers at a − δ (δ = {}), mesh level {} below a = {}, where the radius a refines the lattice only, and level {} at a ≥ {} (`bias::mesh_level`). Order and limit: Richardson through the three largest radii; GCI: Celik et al. (2008), F_s = 1.25, of the largest radius (relative), with the same procedure one radius lower as a check of the order (`p (lower)`); `asym.` is GCI₃₂ / (r^p GCI₂₁), ≈ 1 in the asymptotic range. A dash: the values do not converge monotonically, or no order in (0.05, 8) fits.\n",
+        crate::ibm::hydrodynamic::COSINE_OFFSET,
+        window(s.tier == "full", (None, None)).1,
+        bias::FINE_MESH_RADIUS,
+        bias::FINE_MESH_LEVEL,
+        bias::FINE_MESH_RADIUS,
     );
     if !s.missing.is_empty() {
         let _ = writeln!(
@@ -662,7 +666,7 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
     }
     let _ = writeln!(
         md,
-        "\n## Runs\n\n| case | a | cell updates | wall s (one thread, two runs at a time) | D − R&P at their last strain |\n|---|---|---|---|---|"
+        "\n## Runs\n\n| case | a | cell updates | wall s (as run: one thread two at a time, or two threads alone; see the README) | D − R&P at their last strain |\n|---|---|---|---|---|"
     );
     let mut total = 0.0;
     for r in &s.runs {
