@@ -37,8 +37,9 @@ enum Cmd {
     /// complete or refused by `check`), `hydrodynamic_radius` (the immersed boundary's
     /// length scale), `moment_radii` (its stresslet and rotlet radii), `normal_mobility` (the
     /// shape velocity of a marker shell under a normal load), `bias` (the error
-    /// budget of D against R&P 1998), `ladders` (resolution
-    /// ladders with observed orders and GCIs); each at `--tier quick` or `full`.
+    /// budget of D against R&P 1998), `small_deformation` (D/Ca against the exact 25/4 over
+    /// the radius), `ladders` (resolution ladders with observed orders and GCIs); each at
+    /// `--tier quick` or `full`.
     Report {
         /// Which report.
         what: Report,
@@ -483,6 +484,10 @@ enum Report {
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
     Bias,
+    /// The elastic capsule's D/Ca at Ca -> 0 against the small-deformation limit 25/4
+    /// (Barthes-Biesel & Rallison 1981) over the radius, with and without the correction.
+    #[value(name = "small_deformation", alias = "small-deformation")]
+    SmallDeformation,
     /// Resolution ladders of D, θ, kτ_s and kτ_r (elastic Ca = 0.05 and 0.2, V = 5, η = 10)
     /// with observed orders, Richardson limits and grid convergence indices.
     Ladders,
@@ -498,6 +503,7 @@ impl Report {
             Report::MomentRadii => "moment_radii",
             Report::NormalMobility => "normal_mobility",
             Report::Bias => "bias",
+            Report::SmallDeformation => "small_deformation",
             Report::Ladders => "ladders",
         }
     }
@@ -622,6 +628,27 @@ fn report(
                 "{} runs; report: {}",
                 s.runs.len(),
                 out.join("ladders.md").display()
+            );
+            Ok(())
+        }
+        Report::SmallDeformation => {
+            let s = capsule_lbm::app::small_deformation::report(out, tier == Tier::Full, quiet)?;
+            for g in &s.ladders {
+                if let Some(x) = &g.gci {
+                    println!(
+                        "{}, {}: dD/dCa -> {:.4} at order {:.2} (25/4 = 6.25), GCI {:.2} %",
+                        g.series,
+                        g.correction,
+                        x.extrapolated,
+                        x.order,
+                        100.0 * x.gci
+                    );
+                }
+            }
+            println!(
+                "{} runs; report: {}",
+                s.runs.len(),
+                out.join("small_deformation.md").display()
             );
             Ok(())
         }

@@ -140,6 +140,7 @@ fn help_lists_every_report() {
         "moment_radii",
         "normal_mobility",
         "bias",
+        "small_deformation",
         "ladders",
     ] {
         assert!(out.contains(r), "`capsule report --help` lacks {r}: {out}");

@@ -3,8 +3,8 @@
 //! runs and its paper-§4 report ([`ensemble`]), the lattice-only demo ([`poiseuille`]), and
 //! the studies built from runs: mesh and lattice convergence ([`convergence`], paper
 //! Fig. 3), the speed–accuracy map ([`tradeoff`]) and the corners of the parameter space
-//! ([`extremes`]), the error budget against the published answer ([`bias`]) and the
-//! resolution ladders ([`ladders`]); the immersed boundary's own length scales and mobility
+//! ([`extremes`]), the error budget against the published answer ([`bias`]), the small-deformation limit
+//! ([`small_deformation`]) and the resolution ladders ([`ladders`]); the immersed boundary's own length scales and mobility
 //! ([`hydrodynamic_radius`], [`moment_radii`], [`normal_mobility`]).
 //!
 //! This layer sits on top: it calls the physics library (`lbm`, `ibm`, `membrane`,
@@ -24,4 +24,5 @@ pub mod poiseuille;
 pub mod resources;
 pub mod run;
 mod shell;
+pub mod small_deformation;
 pub mod tradeoff;
