@@ -12,6 +12,7 @@ mod capsule_observer;
 mod capsule_protocol;
 mod capsule_restart;
 mod capsule_sls;
+mod capsule_small_deformation;
 mod capsule_viscosity_ratio;
 mod cli;
 mod cluster;

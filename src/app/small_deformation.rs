@@ -110,7 +110,7 @@ fn plan(full: bool) -> Plan {
         vec![
             Series {
                 name: "studies' mesh rule",
-                points: rule(&[4.0, 5.0, 6.0]),
+                points: rule(&[5.0, 6.0]),
                 corrections: BOTH,
             },
             Series {

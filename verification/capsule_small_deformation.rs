@@ -1,0 +1,98 @@
+//! The elastic capsule against the exact small-deformation limit (issue 13, items 3 and 7;
+//! `capsule report small_deformation`, `reports/small_deformation/`): the slope A of D = A Ca
+//! + B through two small Ca (0.0015625, 0.003125; D over kt ∈ [0.25, 0.5]) against
+//! Barthès-Biesel & Rallison's 25/4, with the radius correction (markers at a − δ) and with
+//! the paper's method (markers at a).
+//!
+//! Quick tier (the gate; a = 4 on two meshes, a = 5 and 6 with and without the correction:
+//! 12 runs, about 20 s idle), claims:
+//! - **the paper's method is the corrected capsule at radius a + δ**: the ratio of their
+//!   slopes is 1 + δ/a with δ from the drag of a translating shell
+//!   (`reports/hydrodynamic_radius/`, no capsule answer). Measured 1.0918 and 1.0797 at
+//!   a = 5, 6 against 1.0984, 1.0820 (−0.6 %, −0.2 %); ≤ 0.2 % at a = 8–16 in the full tier.
+//!   Bound 1 %.
+//! - **the slope does not carry the mesh's offset**: at a = 4 the 1280-triangle mesh (edge 0.6
+//!   lattice spacings, finer than the kernel resolves) raises D/Ca at the smaller Ca by 2.6 %
+//!   over the 320-triangle mesh (edge 1.2), the slope by 0.9 %; bound: the slopes within
+//!   1.5 %, the raw D/Ca more than 2 % apart (the offset B is what the slope removes).
+//!
+//! Full tier (`#[ignore]`, the committed report's runs; copy `reports/small_deformation/runs/`
+//! into `target/verification/capsule_small_deformation_full/runs/` to reuse them): the
+//! corrected slope's error against 25/4 falls over a = 8, 10, 12.5, 16 (+3.20, +2.09, +1.31,
+//! +1.11 % on the studies' mesh rule) and is below 1.5 % at a = 16; the ratio of the paper's
+//! method to the corrected is 1 + δ/a within 0.3 % at a ≥ 8; at a = 8 the slope moves by
+//! 0.4 % over three meshes (edge 2.4, 1.2, 0.6) while D/Ca at the smaller Ca moves 5.5 %.
+
+use crate::common::out_dir;
+use capsule_lbm::app::small_deformation::{self, Limit0, Study};
+use capsule_lbm::ibm::hydrodynamic::radius_offset;
+
+fn at<'a>(s: &'a Study, a: f64, level: u32, corr: &str) -> &'a Limit0 {
+    s.limits
+        .iter()
+        .find(|l| l.radius == a && l.mesh_level == level && l.correction == corr)
+        .unwrap_or_else(|| panic!("no a = {a}, level {level}, {corr}"))
+}
+
+/// The paper's method's slope over the corrected one, against 1 + δ/a.
+fn radius_ratio_error(s: &Study, a: f64, level: u32) -> f64 {
+    let delta = radius_offset("cosine").unwrap();
+    let ratio = at(s, a, level, "none").slope / at(s, a, level, "hydrodynamic").slope;
+    ratio / (1.0 + delta / a) - 1.0
+}
+
+#[test]
+fn small_deformation_slope() {
+    let s = small_deformation::report(&out_dir("capsule_small_deformation"), false, true)
+        .expect("the quick study runs");
+    for a in [5.0, 6.0] {
+        let e = radius_ratio_error(&s, a, 3);
+        eprintln!(
+            "a = {a}: paper's / corrected slope against 1 + δ/a: {:+.3} %",
+            100.0 * e
+        );
+        assert!(e.abs() < 0.01, "a = {a}: {e}");
+    }
+    let (coarse, fine) = (
+        at(&s, 4.0, 2, "hydrodynamic"),
+        at(&s, 4.0, 3, "hydrodynamic"),
+    );
+    let slopes = fine.slope / coarse.slope - 1.0;
+    let raw = fine.d_over_ca[0] / coarse.d_over_ca[0] - 1.0;
+    eprintln!(
+        "a = 4, level 3 over level 2: slope {:+.2} %, D/Ca at Ca₁ {:+.2} %",
+        100.0 * slopes,
+        100.0 * raw
+    );
+    assert!(slopes.abs() < 0.015, "{slopes}");
+    assert!(raw.abs() > 0.02, "{raw}");
+}
+
+#[test]
+#[ignore = "full tier: 36 runs up to a = 20, about two hours on two threads"]
+fn small_deformation_full() {
+    let s = small_deformation::report(&out_dir("capsule_small_deformation_full"), true, true)
+        .expect("the full study runs");
+    let errs: Vec<f64> = [(8.0, 3), (10.0, 3), (12.5, 4), (16.0, 4)]
+        .iter()
+        .map(|&(a, l)| at(&s, a, l, "hydrodynamic").error)
+        .collect();
+    eprintln!("corrected slope errors at a = 8, 10, 12.5, 16: {errs:?}");
+    assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
+    assert!(errs[3] > 0.0 && errs[3] < 0.015, "{errs:?}");
+    for (a, l) in [(8.0, 3), (10.0, 3), (12.5, 4), (16.0, 4)] {
+        let e = radius_ratio_error(&s, a, l);
+        assert!(e.abs() < 0.003, "a = {a}: {e}");
+    }
+    let m: Vec<&Limit0> = (2..=4).map(|l| at(&s, 8.0, l, "hydrodynamic")).collect();
+    let spread = |f: fn(&Limit0) -> f64| {
+        let v: Vec<f64> = m.iter().map(|l| f(l)).collect();
+        let (lo, hi) = v
+            .iter()
+            .fold((f64::MAX, f64::MIN), |(a, b), &x| (a.min(x), b.max(x)));
+        hi / lo - 1.0
+    };
+    let (slope, raw) = (spread(|l| l.slope), spread(|l| l.d_over_ca[0]));
+    eprintln!("a = 8 over three meshes: slope {slope:.4}, D/Ca at Ca₁ {raw:.4}");
+    assert!(slope < 0.006 && raw > 0.03, "{slope} {raw}");
+}
