@@ -29,6 +29,7 @@ use crate::analysis::convergence::{gci, Gci};
 use crate::app::bias;
 use crate::app::ensemble::{self, Member, Status};
 use crate::io::{timeseries, RunFolder};
+use crate::report::plot::{self, Plot};
 use crate::Real;
 use serde::{Deserialize, Serialize};
 use std::fmt::Write as _;
@@ -483,7 +484,52 @@ fn write(out: &Path, s: &Study) -> Result<(), String> {
         );
     }
     let _ = writeln!(md, "\nTotal: {total:.3e} cell updates.");
-    std::fs::write(out.join("small_deformation.md"), md).map_err(|e| e.to_string())
+    std::fs::write(out.join("small_deformation.md"), md).map_err(|e| e.to_string())?;
+    figure(s).write_svg(&out.join("small_deformation.svg"))
+}
+
+/// |A/(25/4) − 1| against a, log–log: one series per ladder that refines the lattice.
+fn figure(s: &Study) -> Plot {
+    let mut p = Plot::new(
+        "Small deformation: slope dD/dCa against 25/4",
+        "capsule radius a (lattice units)",
+        "|A / (25/4) - 1|",
+    )
+    .log_log();
+    for g in s.ladders.iter().filter(|g| g.h == "1/a") {
+        let pts: Vec<(Real, Real)> = g
+            .orders
+            .iter()
+            .filter_map(|((a, level), _)| {
+                s.limits
+                    .iter()
+                    .find(|l| {
+                        l.radius == *a && l.mesh_level == *level && l.correction == g.correction
+                    })
+                    .map(|l| (*a, l.error.abs()))
+            })
+            .filter(|p| p.1 > 0.0)
+            .collect();
+        if pts.len() >= 2 {
+            p = p.with(plot::Series::points(
+                format!("{}, {}", g.series, g.correction),
+                pts,
+            ));
+        }
+    }
+    // Guides through the corrected rule's a = 8 point: first and second order in 1/a.
+    if let Some(l) = s
+        .limits
+        .iter()
+        .find(|l| l.radius == 8.0 && l.mesh_level == 3 && l.correction == "hydrodynamic")
+    {
+        let e = l.error.abs();
+        for (order, name) in [(1, "first order"), (2, "second order")] {
+            let line = [4.0, 20.0].map(|a: Real| (a, e * (8.0 / a).powi(order)));
+            p = p.with(plot::Series::line(name, line.to_vec()));
+        }
+    }
+    p
 }
 
 #[cfg(test)]
