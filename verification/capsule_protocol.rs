@@ -39,9 +39,12 @@ fn small_deformation_limit() {
         .write_svg(&out_dir("capsule_protocol").join("small_deformation.svg"))
         .unwrap();
     // Measured with the correction: D/Ca = 6.62 at a = 6 (+5.9 %; the paper's method 7.10,
-    // +13.6 %), 6.42 at a = 8 (+2.7 %, `reports/bias/`; 6.32 at Ca = 0.025 there, so D/Ca
-    // extrapolated linearly to Ca → 0 is 6.52, +4.3 %: the budget's residual). Bound: within
-    // 8 % of 25/4 at this a = 6 (it was a 20 % band on the paper's method).
+    // +13.6 %), 6.42 at a = 8 (+2.7 %, `reports/bias/`). Bound: within 8 % of 25/4 at this
+    // a = 6 (it was a 20 % band on the paper's method). A regression check: D here is read
+    // at kt = 3, where a mesh finer than the kernel resolves has drifted it by an amount that
+    // does not scale with Ca. The physics claim, the slope dD/dCa converging to 25/4 and the
+    // paper's method being the corrected capsule at radius a + δ, is
+    // `capsule_small_deformation`.
     assert!(
         (ratio / 6.25 - 1.0).abs() < SMALL_DEF_BOUND,
         "D/Ca = {ratio}"
