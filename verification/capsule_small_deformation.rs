@@ -19,7 +19,9 @@
 //! Full tier (`#[ignore]`, the committed report's runs; copy `reports/small_deformation/runs/`
 //! into `target/verification/capsule_small_deformation_full/runs/` to reuse them): the
 //! corrected slope's error against 25/4 falls over a = 8, 10, 12.5, 16 (+3.20, +2.09, +1.31,
-//! +1.11 % on the studies' mesh rule) and is below 1.5 % at a = 16; the ratio of the paper's
+//! +1.11 % on the studies' mesh rule) and is below 1.5 % at a = 16, and over a = 5, 10, 20
+//! with lattice and mesh refined together (edge 1.5 spacings: +5.99, +2.09, +0.92 %, below
+//! 1.2 % at a = 20); the ratio of the paper's
 //! method to the corrected is 1 + δ/a within 0.3 % at a ≥ 8; at a = 8 the slope moves by
 //! 0.4 % over three meshes (edge 2.4, 1.2, 0.6) while D/Ca at the smaller Ca moves 5.5 %.
 
@@ -84,6 +86,16 @@ fn small_deformation_full() {
         let e = radius_ratio_error(&s, a, l);
         assert!(e.abs() < 0.003, "a = {a}: {e}");
     }
+    // Lattice and mesh refined together at an edge of 1.5 spacings, where the offset B
+    // vanishes: +5.99, +2.09, +0.92 % at a = 5, 10, 20 (orders 1.52, 1.18). Bound: falling,
+    // below 1.2 % at a = 20.
+    let clean: Vec<f64> = [(5.0, 2), (10.0, 3), (20.0, 4)]
+        .iter()
+        .map(|&(a, l)| at(&s, a, l, "hydrodynamic").error)
+        .collect();
+    eprintln!("edge 1.5: slope errors at a = 5, 10, 20: {clean:?}");
+    assert!(clean.windows(2).all(|w| w[1] < w[0]), "{clean:?}");
+    assert!(clean[2] > 0.0 && clean[2] < 0.012, "{clean:?}");
     let m: Vec<&Limit0> = (2..=4).map(|l| at(&s, 8.0, l, "hydrodynamic")).collect();
     let spread = |f: fn(&Limit0) -> f64| {
         let v: Vec<f64> = m.iter().map(|l| f(l)).collect();
