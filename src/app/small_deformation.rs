@@ -11,9 +11,11 @@
 //! few hundredths of a strain (kτ_s ≈ 8 Ca, `reports/fig5/`), so D has settled once the
 //! impulsive start's inertial transient (k a²/ν = Re strain units) has passed: D/Ca is the mean
 //! over the **window** kt ∈ [0.25, 0.5] (five inertial times on). Later the deformation drifts
-//! on coarse radii (at a = 5, Ca = 0.003125 D/Ca wanders by ±4 % over kt = 1–5, at a = 10 by
-//! ±0.2 %): the study records the drift, the mean over kt ∈ [0.75, 1] minus the window's, as
-//! the size of that artefact, and keeps it out of the answer.
+//! on a mesh finer than the kernel resolves (at a = 5 on 1280 triangles, edge 0.75 lattice
+//! spacings, Ca = 0.003125: D/Ca 6.48–7.03 over kt = 0.3–5; at a = 10, edge 1.5: 6.36–6.40;
+//! `reports/small_deformation/long_shear/`): the study records the drift, the mean over
+//! kt ∈ [0.75, 1] minus the window's, as the size of that artefact, and keeps it out of the
+//! answer.
 //!
 //! Per radius, mesh and correction: D/Ca at the two Ca and the **slope** A of D = A Ca + B
 //! through them, the quantity the theory predicts (dD/dCa at Ca → 0), with the offset B, a
