@@ -37,8 +37,8 @@ enum Cmd {
     /// complete or refused by `check`), `hydrodynamic_radius` (the immersed boundary's
     /// length scale), `moment_radii` (its stresslet and rotlet radii), `normal_mobility` (the
     /// shape velocity of a marker shell under a normal load), `bias` (the error
-    /// budget of D against R&P 1998), `small_deformation` (D/Ca against the exact 25/4 over
-    /// the radius), `ladders` (resolution ladders with observed orders and GCIs); each at
+    /// budget of D against R&P 1998), `small_deformation` (the slope dD/dCa against the exact
+    /// 25/4 over radius and mesh), `ladders` (resolution ladders with observed orders and GCIs); each at
     /// `--tier quick` or `full`.
     Report {
         /// Which report.
@@ -484,8 +484,9 @@ enum Report {
     /// The error budget of the elastic capsule's D against Ramanujan & Pozrikidis 1998, with
     /// and without the radius correction (capillary and radius ladders).
     Bias,
-    /// The elastic capsule's D/Ca at Ca -> 0 against the small-deformation limit 25/4
-    /// (Barthes-Biesel & Rallison 1981) over the radius, with and without the correction.
+    /// The elastic capsule's slope dD/dCa at small Ca against the small-deformation limit
+    /// 25/4 (Barthes-Biesel & Rallison 1981) over radius and mesh, with and without the
+    /// correction.
     #[value(name = "small_deformation", alias = "small-deformation")]
     SmallDeformation,
     /// Resolution ladders of D, θ, kτ_s and kτ_r (elastic Ca = 0.05 and 0.2, V = 5, η = 10)

@@ -71,7 +71,7 @@ fn small_deformation_slope() {
 }
 
 #[test]
-#[ignore = "full tier: 36 runs up to a = 20, about two hours on two threads"]
+#[ignore = "full tier: 36 runs up to a = 20, about 1.5 h on two cores (two a = 20 runs of 43 min side by side)"]
 fn small_deformation_full() {
     let s = small_deformation::report(&out_dir("capsule_small_deformation_full"), true, true)
         .expect("the full study runs");
