@@ -75,10 +75,13 @@ fn small_deformation_slope() {
 fn small_deformation_full() {
     let s = small_deformation::report(&out_dir("capsule_small_deformation_full"), true, true)
         .expect("the full study runs");
-    let errs: Vec<f64> = [(8.0, 3), (10.0, 3), (12.5, 4), (16.0, 4)]
-        .iter()
-        .map(|&(a, l)| at(&s, a, l, "hydrodynamic").error)
-        .collect();
+    let errors = |points: &[(f64, u32)]| -> Vec<f64> {
+        points
+            .iter()
+            .map(|&(a, l)| at(&s, a, l, "hydrodynamic").error)
+            .collect()
+    };
+    let errs = errors(&[(8.0, 3), (10.0, 3), (12.5, 4), (16.0, 4)]);
     eprintln!("corrected slope errors at a = 8, 10, 12.5, 16: {errs:?}");
     assert!(errs.windows(2).all(|w| w[1] < w[0]), "{errs:?}");
     assert!(errs[3] > 0.0 && errs[3] < 0.015, "{errs:?}");
@@ -87,12 +90,9 @@ fn small_deformation_full() {
         assert!(e.abs() < 0.003, "a = {a}: {e}");
     }
     // Lattice and mesh refined together at an edge of 1.5 spacings, where the offset B
-    // vanishes: +5.99, +2.09, +0.92 % at a = 5, 10, 20 (orders 1.52, 1.18). Bound: falling,
+    // vanishes: +5.99, +2.09, +0.92 % at a = 5, 10, 20 (orders 1.52, 1.17). Bound: falling,
     // below 1.2 % at a = 20.
-    let clean: Vec<f64> = [(5.0, 2), (10.0, 3), (20.0, 4)]
-        .iter()
-        .map(|&(a, l)| at(&s, a, l, "hydrodynamic").error)
-        .collect();
+    let clean = errors(&[(5.0, 2), (10.0, 3), (20.0, 4)]);
     eprintln!("edge 1.5: slope errors at a = 5, 10, 20: {clean:?}");
     assert!(clean.windows(2).all(|w| w[1] < w[0]), "{clean:?}");
     assert!(clean[2] > 0.0 && clean[2] < 0.012, "{clean:?}");

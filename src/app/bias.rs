@@ -300,20 +300,51 @@ fn rp1998(ca: Real) -> Option<Vec<(Real, Real)>> {
         .map(|(_, c)| c)
 }
 
-pub(crate) fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
+/// A finished member's `summary.json` and the (kt, D_xy, θ) rows of its shear phase.
+pub(crate) fn summary_and_shear(
+    m: &Member,
+    dir: &Path,
+) -> Result<(serde_json::Value, Vec<(Real, Real, Real)>), String> {
     let folder = RunFolder::new(dir.join(&m.dir_name));
     let p = folder.summary();
     let v: serde_json::Value = serde_json::from_str(
         &std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?,
     )
     .map_err(|e| format!("{}: {e}", p.display()))?;
+    let rows = timeseries::read_columns(&folder.timeseries(), &["kt", "phase", "D_xy", "theta"])
+        .into_iter()
+        .filter(|r| r[1] == "shear")
+        .filter_map(|r| Some((r[0].parse().ok()?, r[2].parse().ok()?, r[3].parse().ok()?)))
+        .collect();
+    Ok((v, rows))
+}
+
+/// Runs (or reuses) a study's members in `out/runs`, two at a time on one lattice thread each
+/// (one at a time on a single core), and reads each with `read`; a failed member is an error
+/// naming it.
+pub(crate) fn run_and_read<T>(
+    ms: &[Member],
+    out: &Path,
+    quiet: bool,
+    read: impl Fn(&Member, &Path) -> Result<T, String>,
+) -> Result<Vec<T>, String> {
+    let jobs = std::thread::available_parallelism()
+        .map_or(1, |n| n.get())
+        .min(2);
+    let dir = ensemble::runs_dir(out);
+    let status = ensemble::run_members(ms, &dir, jobs, 1, quiet).map_err(|e| e.to_string())?;
+    ms.iter()
+        .zip(&status)
+        .map(|(m, st)| match st {
+            Status::Failed(e) => Err(format!("{}: {e}", m.label)),
+            _ => read(m, &dir),
+        })
+        .collect()
+}
+
+pub(crate) fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
+    let (v, rows) = summary_and_shear(m, dir)?;
     let f = |ptr: &str| v.pointer(ptr).and_then(|x| x.as_f64());
-    let rows: Vec<(Real, Real, Real)> =
-        timeseries::read_columns(&folder.timeseries(), &["kt", "phase", "D_xy", "theta"])
-            .into_iter()
-            .filter(|r| r[1] == "shear")
-            .filter_map(|r| Some((r[0].parse().ok()?, r[2].parse().ok()?, r[3].parse().ok()?)))
-            .collect();
     let s = &m.scene;
     let kt_stop = f("/at_stop/kt").ok_or("no at_stop")?;
     let against = |c: Option<Vec<(Real, Real)>>| match c {
@@ -357,19 +388,7 @@ pub(crate) fn read_run(m: &Member, dir: &Path) -> Result<BiasRun, String> {
 /// Runs (or reuses) the study's runs in `out/runs` and writes `bias.md` and `bias.json`.
 pub fn report(out: &Path, full: bool, quiet: bool) -> Result<Study, String> {
     let p = plan(full);
-    let ms = members(&p)?;
-    let jobs = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(2);
-    let dir = ensemble::runs_dir(out);
-    let status = ensemble::run_members(&ms, &dir, jobs, 1, quiet).map_err(|e| e.to_string())?;
-    let mut runs = Vec::new();
-    for (m, st) in ms.iter().zip(&status) {
-        if let Status::Failed(e) = st {
-            return Err(format!("{}: {e}", m.label));
-        }
-        runs.push(read_run(m, &dir)?);
-    }
+    let runs = run_and_read(&members(&p)?, out, quiet, read_run)?;
     let study = analyse(if full { "full" } else { "quick" }, &p, runs);
     write(out, &study)?;
     Ok(study)

@@ -29,8 +29,7 @@
 
 use crate::analysis::convergence::{gci, Gci};
 use crate::app::bias;
-use crate::app::ensemble::{self, Member, Status};
-use crate::io::{timeseries, RunFolder};
+use crate::app::ensemble::{self, Member};
 use crate::report::plot::{self, Plot};
 use crate::Real;
 use serde::{Deserialize, Serialize};
@@ -269,19 +268,8 @@ fn mean_over(rows: &[(Real, Real, Real)], w: (Real, Real)) -> Option<(Real, Real
 }
 
 fn read(m: &Member, dir: &Path) -> Result<SmallRun, String> {
-    let folder = RunFolder::new(dir.join(&m.dir_name));
-    let p = folder.summary();
-    let v: serde_json::Value = serde_json::from_str(
-        &std::fs::read_to_string(&p).map_err(|e| format!("{}: {e}", p.display()))?,
-    )
-    .map_err(|e| format!("{}: {e}", p.display()))?;
+    let (v, rows) = bias::summary_and_shear(m, dir)?;
     let f = |ptr: &str| v.pointer(ptr).and_then(|x| x.as_f64());
-    let rows: Vec<(Real, Real, Real)> =
-        timeseries::read_columns(&folder.timeseries(), &["kt", "phase", "D_xy", "theta"])
-            .into_iter()
-            .filter(|r| r[1] == "shear")
-            .filter_map(|r| Some((r[0].parse().ok()?, r[2].parse().ok()?, r[3].parse().ok()?)))
-            .collect();
     let s = &m.scene;
     let ca = s.physics.ca;
     let (d, th) = mean_over(&rows, WINDOW).ok_or(format!("{}: no row in the window", m.label))?;
@@ -304,19 +292,7 @@ fn read(m: &Member, dir: &Path) -> Result<SmallRun, String> {
 /// `small_deformation.json`.
 pub fn report(out: &Path, full: bool, quiet: bool) -> Result<Study, String> {
     let p = plan(full);
-    let ms = members(&p)?;
-    let jobs = std::thread::available_parallelism()
-        .map_or(1, |n| n.get())
-        .min(2);
-    let dir = ensemble::runs_dir(out);
-    let status = ensemble::run_members(&ms, &dir, jobs, 1, quiet).map_err(|e| e.to_string())?;
-    let mut runs = Vec::new();
-    for (m, st) in ms.iter().zip(&status) {
-        if let Status::Failed(e) = st {
-            return Err(format!("{}: {e}", m.label));
-        }
-        runs.push(read(m, &dir)?);
-    }
+    let runs = bias::run_and_read(&members(&p)?, out, quiet, read)?;
     let study = analyse(if full { "full" } else { "quick" }, &p, runs);
     write(out, &study)?;
     Ok(study)
