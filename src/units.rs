@@ -179,11 +179,14 @@ fn err(name: &str, value: impl std::fmt::Display, bound: impl Into<String>) -> U
 /// is too stiff for the fluid mass inside the delta kernel overshoots from step to step. The
 /// limit was measured (`capsule report extremes`, and the runs quoted here) at a = 4–6,
 /// mesh levels 2–3, τ = 1–3, on the first 300–1000 steps: purely elastic capsules are stable at
-/// E_s = 8 and unstable from E_s = 11 at every τ (the limit does not depend on the viscosity);
-/// SLS capsules from E_s + μ_s(1 − e^{−1/τ₁}) = 6.8–7.5; Kelvin–Voigt from μ_s = 4.0–5.3
-/// (its dashpot uses the rate of the last step, a delayed force); bending from E_B/ℓ =
-/// 4.4–4.6 (ℓ the mesh edge). `membrane_stiffness` weights the three parts by the ratio of
-/// these limits to the elastic one, and a scene above this bound is refused by `check`.
+/// E_s = 8 and unstable from E_s = 11 at every τ (the limit does not depend on the viscosity;
+/// E_s = 7.9 stays stable over 11 520 steps at a = 4, level 3, τ = 1); bending from E_B/ℓ =
+/// 4.4–4.6 (ℓ the mesh edge; E_B/ℓ = 3.69 stable over 5760 steps, level 3, τ = 1.5). The
+/// viscous parts were first measured on those short runs too (SLS unstable from E_s + μ_s(1 −
+/// e^{−1/τ₁}) = 6.8–7.5, Kelvin–Voigt from μ_s = 4.0–5.3), and those limits were too high: an
+/// instability of the membrane viscosity can grow for thousands of steps before it shows
+/// (session 27), see [`viscous_weight`]. `membrane_stiffness` weights the parts by the ratio
+/// of their limits to the elastic one, and a scene above this bound is refused by `check`.
 /// That is for the two 4-point kernels (Σφ² = 3/8); see [`max_membrane_stiffness`] for others.
 pub const MAX_MEMBRANE_STIFFNESS: Real = 8.0;
 
@@ -199,8 +202,46 @@ pub const MAX_MEMBRANE_STIFFNESS: Real = 8.0;
 pub fn max_membrane_stiffness(square_sum: Real) -> Real {
     MAX_MEMBRANE_STIFFNESS * (0.375 / square_sum).powi(3)
 }
-/// Weights of [`membrane_stiffness`]: elastic limit / SLS limit, / Kelvin–Voigt, / bending.
-pub(crate) const STIFFNESS_WEIGHTS: [Real; 3] = [1.3, 2.0, 2.1];
+/// Weight of the bending part E_B/ℓ in [`membrane_stiffness`]: the elastic limit over
+/// bending's (8 / 3.8).
+pub(crate) const BENDING_WEIGHT: Real = 2.1;
+/// Weight of the SLS Maxwell branch when its relaxation time τ₁ is many steps (there it acts
+/// as a spring E_m = μ_s/τ₁ ≈ μ_s(1 − e^{−1/τ₁})): stable at 7.80 weighted (μ_s(1 − e^{−1/τ₁})
+/// = 6.0) over 11 520 steps at τ₁ = 20 steps (a = 4, level 3, τ = 1).
+pub(crate) const SLS_WEIGHT_SLOW: Real = 1.3;
+/// Weight of the Kelvin–Voigt dashpot μ_s (the rate of the last step, a delayed force), and of
+/// the SLS as τ₁ → 0, where it becomes Kelvin–Voigt. Measured over 2880–11 520 steps
+/// (session 27): at a = 4, level 3 (edge 0.60) stable at μ_s = 3.0 (τ = 1 and 1.5), unstable
+/// at 3.33 (τ = 1.5, step 1450), 3.5 (τ = 1, step 2907) and 3.87 (τ = 1.5, step 610); at edge
+/// 1.2 (a = 4 level 2, a = 8 level 3, τ = 1.5) stable at 3.33 and unstable at 3.87 (step
+/// 1320 at a = 4; within 1440 steps, so the old corner's 960 steps of shear missed it). The
+/// limit is 8 / 2.6 = 3.08, at the finer mesh's highest stable point.
+pub(crate) const KELVIN_VOIGT_WEIGHT: Real = 2.6;
+/// The τ₁ (steps) over which the SLS weight falls from Kelvin–Voigt's to the slow branch's.
+const SLS_WEIGHT_STEPS: Real = 1.5;
+
+/// The weight of the viscous part of [`membrane_stiffness`]: for the SLS (τ₁ in steps)
+/// w(τ₁) = 1.3 + (2.6 − 1.3) e^{−τ₁/1.5}, from the slow branch's weight at large τ₁ to
+/// Kelvin–Voigt's as τ₁ → 0 (the rate fitted to the measured points below); for Kelvin–Voigt
+/// (`None`) 2.6. Until session 27 the SLS weight was 1.3 at every τ₁ and `check` accepted SLS
+/// capsules with τ₁ near one step that went unstable after 3000–6000 steps. Measured at a = 4,
+/// level 3, τ = 1, Ca = 0.1, over 11 520 steps unless said (weighted stiffness with this w;
+/// raw μ_s(1 − e^{−1/τ₁}) in brackets): τ₁ = 0.96: unstable 8.56 [4.31] (step 3363), stable
+/// 6.43 [3.24] (3840 steps); τ₁ = 1.04: unstable 8.04 [4.12] (step 4370); τ₁ = 1.13: stable
+/// 7.49 [3.92], unstable 8.97 [4.69] (step 3135); τ₁ = 1.28, 1.6: stable 6.70, 5.42;
+/// τ₁ = 2: stable 6.94 [4.22], unstable 8.23 [5.01] (step 6327) and 9.49 [5.77]; τ₁ = 4:
+/// stable 7.65 [5.50] and 8.41 [6.05] (this one refused: the rule is conservative there);
+/// τ₁ = 20: stable 7.80 [6.00]. Each unstable point is refused and each stable one but the
+/// τ₁ = 4 one accepted (unit test `viscous_weight_refuses_the_measured_instabilities`).
+pub(crate) fn viscous_weight(tau1: Option<Real>) -> Real {
+    match tau1 {
+        Some(t1) => {
+            SLS_WEIGHT_SLOW
+                + (KELVIN_VOIGT_WEIGHT - SLS_WEIGHT_SLOW) * (-t1 / SLS_WEIGHT_STEPS).exp()
+        }
+        None => KELVIN_VOIGT_WEIGHT,
+    }
+}
 
 /// Mean edge of an icosphere of `level` on a sphere of radius `a`: 20·4^level equilateral
 /// triangles of total area 4πa².
@@ -211,8 +252,8 @@ pub(crate) fn mesh_edge(a: Real, level: u32) -> Real {
 
 /// The stiffness number S = E_s + w·(viscous part) + w_b E_B/ℓ of the explicit membrane step,
 /// in lattice units, and its three parts. The viscous part is μ_s(1 − e^{−1/τ₁}) for the SLS
-/// (the Maxwell branch's stiffness over one step, E_m·gain of recurrence 2.15) weighted by
-/// 1.3, or μ_s for Kelvin–Voigt weighted by 2.0. See [`MAX_MEMBRANE_STIFFNESS`].
+/// (the Maxwell branch's stiffness over one step, E_m·gain of recurrence 2.15), or μ_s for
+/// Kelvin–Voigt, weighted by [`viscous_weight`]. See [`MAX_MEMBRANE_STIFFNESS`].
 pub(crate) fn membrane_stiffness(
     e_s: Real,
     e_b: Real,
@@ -220,11 +261,12 @@ pub(crate) fn membrane_stiffness(
     tau1: Option<Real>,
     edge: Real,
 ) -> (Real, [Real; 3]) {
-    let visc = match tau1 {
-        Some(t1) => STIFFNESS_WEIGHTS[0] * mu_s * -(-1.0 / t1).exp_m1(),
-        None => STIFFNESS_WEIGHTS[1] * mu_s,
-    };
-    let bend = STIFFNESS_WEIGHTS[2] * e_b / edge;
+    let visc = viscous_weight(tau1)
+        * match tau1 {
+            Some(t1) => mu_s * -(-1.0 / t1).exp_m1(),
+            None => mu_s,
+        };
+    let bend = BENDING_WEIGHT * e_b / edge;
     (e_s + visc + bend, [e_s, visc, bend])
 }
 
@@ -371,6 +413,60 @@ mod tests {
             g: 50.0,
             c0: 0.0,
         }
+    }
+
+    /// The runs of [`viscous_weight`]'s doc (session 27; a = 4, level 3, edge 0.60, the
+    /// `check` output of each scene): every one that went unstable is refused, every stable
+    /// one accepted, but the τ₁ = 4 point at 8.41 (stable, refused: the rule's caution there).
+    #[test]
+    fn viscous_weight_refuses_the_measured_instabilities() {
+        let edge = mesh_edge(4.0, 3);
+        // SLS at τ = 1, Ca = 0.1: μ_s = η a ν = 2η/3, τ₁ = μ_s/E_m = 192 η/G steps.
+        let sls = |eta: Real, g: Real| {
+            let tau1 = 192.0 * eta / g;
+            membrane_stiffness(0.0035, 0.0, 2.0 * eta / 3.0, Some(tau1), edge).0
+        };
+        let stable = [
+            (7.5, 1500.0),
+            (10.0, 1700.0),
+            (10.0, 1500.0),
+            (10.0, 1200.0),
+            (16.1, 1545.6),
+            (30.5, 1464.0),
+            (37.3, 1790.4),
+            (184.5, 1771.2),
+        ];
+        let unstable = [
+            (10.0, 2000.0),
+            (10.0, 1850.0),
+            (12.0, 2040.0),
+            (19.1, 1833.6),
+            (22.0, 2112.0),
+        ];
+        for (eta, g) in stable {
+            assert!(
+                sls(eta, g) < MAX_MEMBRANE_STIFFNESS,
+                "η {eta} G {g}: {}",
+                sls(eta, g)
+            );
+        }
+        for (eta, g) in unstable {
+            assert!(
+                sls(eta, g) > MAX_MEMBRANE_STIFFNESS,
+                "η {eta} G {g}: {}",
+                sls(eta, g)
+            );
+        }
+        assert!(sls(41.0, 1968.0) > MAX_MEMBRANE_STIFFNESS);
+        // Kelvin–Voigt μ_s: stable 3.0, unstable 3.33 (at this edge), 3.5, 3.87.
+        let kv = |mu_s: Real| membrane_stiffness(0.0278, 0.0, mu_s, None, edge).0;
+        assert!(kv(3.0) < MAX_MEMBRANE_STIFFNESS);
+        for mu_s in [3.33, 3.5, 3.87] {
+            assert!(kv(mu_s) > MAX_MEMBRANE_STIFFNESS, "{mu_s}");
+        }
+        // The SLS becomes Kelvin–Voigt as τ₁ → 0, and its slow-branch weight at large τ₁.
+        assert!((viscous_weight(Some(0.0)) - KELVIN_VOIGT_WEIGHT).abs() < 1e-15);
+        assert!((viscous_weight(Some(100.0)) - SLS_WEIGHT_SLOW).abs() < 1e-15);
     }
 
     #[test]

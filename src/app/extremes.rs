@@ -127,19 +127,47 @@ pub fn corners() -> Vec<Corner> {
             Refused("explicit membrane step"),
         ),
         // Just below the explicit-step limit (8): E_s = 7.9 (Ca = ν k a / 7.9 at a = 4,
-        // τ = 1.5) and a Kelvin–Voigt dashpot of stiffness 2 μ_s = 7.7. At a = 4 only.
+        // τ = 1.5) and a Kelvin–Voigt dashpot of stiffness 2.6 μ_s = 7.8 (μ_s = 3.0). At a = 4
+        // only. A viscous instability can grow for over a thousand steps before it shows
+        // (`crate::units::viscous_weight`): until session 27 the Kelvin–Voigt corner was
+        // η = 2.9 (μ_s = 3.87, then accepted), which completed its 960 steps of shear and
+        // goes unstable at step 1320 of a longer shear; it now shears for kt 3 (2880 steps)
+        // on the finer mesh where the limit is lower, and η = 2.9's neighbour 2.5 is refused.
         c(
             "elastic just below the stiffness limit (E_s = 7.9 at a = 4)",
             "Ca = 1.758e-4",
             1.5,
             Completes,
         ),
-        c(
-            "Kelvin-Voigt just below the limit (eta = 2.9)",
-            "eta = 2.9\nG = inf",
-            1.5,
-            Completes,
-        ),
+        Corner {
+            shear_kt: 3.0,
+            recovery_kt: 0.5,
+            level: Some(3),
+            ..c(
+                "Kelvin-Voigt just below the limit (eta = 2.25, 1280 triangles, kt 3)",
+                "eta = 2.25\nG = inf",
+                1.5,
+                Completes,
+            )
+        },
+        Corner {
+            level: Some(3),
+            ..c(
+                "Kelvin-Voigt just above the limit (eta = 2.5, 1280 triangles; unstable at step 1450 of a longer shear)",
+                "eta = 2.5\nG = inf",
+                1.5,
+                Refused("explicit membrane step"),
+            )
+        },
+        Corner {
+            level: Some(3),
+            ..c(
+                "SLS with tau_1 near one step (Ca = 0.1, eta = 10, G = 2000, tau = 1; unstable at step 3363)",
+                "Ca = 0.1\neta = 10.0\nG = 2000.0",
+                1.0,
+                Refused("explicit membrane step"),
+            )
+        },
         c("bending Eb = 0.1", "Eb = 0.1", 1.5, Completes),
         // Large Ca with bending over a longer shear (kt 6): 320 triangles invert an element at
         // kt 4.4 (measured), 1280 run.
