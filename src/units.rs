@@ -226,10 +226,10 @@ const SLS_WEIGHT_STEPS: Real = 1.5;
 /// (`None`) 2.6. Until session 27 the SLS weight was 1.3 at every τ₁ and `check` accepted SLS
 /// capsules with τ₁ near one step that went unstable after 3000–6000 steps. Measured at a = 4,
 /// level 3, τ = 1, Ca = 0.1, over 11 520 steps unless said (weighted stiffness with this w;
-/// raw μ_s(1 − e^{−1/τ₁}) in brackets): τ₁ = 0.96: unstable 8.56 [4.31] (step 3363), stable
-/// 6.43 [3.24] (3840 steps); τ₁ = 1.04: unstable 8.04 [4.12] (step 4370); τ₁ = 1.13: stable
-/// 7.49 [3.92], unstable 8.97 [4.69] (step 3135); τ₁ = 1.28, 1.6: stable 6.70, 5.42;
-/// τ₁ = 2: stable 6.94 [4.22], unstable 8.23 [5.01] (step 6327) and 9.49 [5.77]; τ₁ = 4:
+/// raw μ_s(1 − e^{−1/τ₁}) in brackets): τ₁ = 0.96: unstable 8.57 [4.31] (step 3363), stable
+/// 6.43 [3.24] (3840 steps); τ₁ = 1.04: unstable 8.05 [4.12] (step 4370); τ₁ = 1.13: stable
+/// 7.49 [3.92], unstable 8.99 [4.70] (step 3135); τ₁ = 1.28, 1.6: stable 6.70, 5.42;
+/// τ₁ = 2: stable 6.94 [4.22], unstable 8.23 [5.01] (step 6327) and 9.48 [5.77]; τ₁ = 4:
 /// stable 7.65 [5.50] and 8.41 [6.05] (this one refused: the rule is conservative there);
 /// τ₁ = 20: stable 7.80 [6.00]. Each unstable point is refused and each stable one but the
 /// τ₁ = 4 one accepted (unit test `viscous_weight_refuses_the_measured_instabilities`).

@@ -15,10 +15,16 @@
 //! is a cancellation of errors at this resolution, so the band is the measured error with a
 //! small margin, not evidence of convergence. Run time measured on this machine (one
 //! thread, alone): 69 s (the bending force costs about 6 ms per step at a = 6).
-//! Full tier (`#[ignore]`): the paper's a = 12.5, 5120 triangles, τ = 1, kt = 5 (the end of the
-//! Le 2010 record), late D within ±0.01 of Le 2010 and D still decreasing with Eb.
+//! Full tier (`#[ignore]`): the paper's a = 12.5, 5120 triangles, τ = 1, to kt = 3 (it was to
+//! kt = 5, the end of the Le 2010 record, and never run: Le 2010 is steady from kt ≈ 1.5,
+//! within 0.0007 from there to kt = 3 and 0.001 from kt = 3 to 5, below its digitisation
+//! error), late D within ±0.01 of Le 2010 and D still decreasing with Eb. Run on 2026-12-24
+//! (`reports/bending_full/`, 84 min on two threads): **passes**, D(kt = 3) = 0.2796, 0.1397,
+//! 0.0763 for Eb = 0, 0.0375, 0.1, Le 2010 0.1464 (−0.0067). From a = 6 to 12.5 the bending D
+//! fell 0.0098 and crossed Le 2010: the quick tier's +0.0028 is a crossing.
+//! Command: `cargo test --release --test verification bending_capsule_full -- --ignored`.
 
-use crate::capsule_common::{d_curve, interp, reference_curve, run_scene};
+use crate::capsule_common::{d_curve, interp, reference_curve, run_in_folder, run_scene};
 use crate::common::{out_dir, sig};
 use capsule_lbm::report::plot::{Plot, Series};
 use capsule_lbm::scene::Scene;
@@ -43,7 +49,9 @@ struct Row {
 }
 
 /// Runs Eb = 0, 0.0375, 0.1 to `kt` (Le 2010 is steady from kt ≈ 1.5); plots them beside the
-/// three published curves.
+/// three published curves. The quick tier runs in memory on one thread; the full tier in run
+/// folders under `target/verification/capsule_bending_full/` on every core, reused when
+/// finished and resumed when interrupted.
 fn sweep(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<Row> {
     let mut plot = Plot::new(
         format!("Bending, Ca = 0.05: this code vs Le 2010 and others ({tier})"),
@@ -52,8 +60,19 @@ fn sweep(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<Row> {
     );
     let mut rows = Vec::new();
     for eb in [0.0, 0.0375, 0.1] {
-        let (_, samples) = run_scene(&scene(Some(eb), radius, level, tau, kt), 0.05);
-        let curve = d_curve(&samples);
+        let toml = scene(Some(eb), radius, level, tau, kt);
+        let curve = if tier == "full" {
+            let dir = out_dir("capsule_bending_full").join(format!("Eb={eb}"));
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let (curve, summary) = run_in_folder(&toml, &dir, threads);
+            eprintln!(
+                "{tier} Eb {eb}: {} s, {} cell updates",
+                summary["cost"]["wall_seconds"], summary["cost"]["cell_updates"]
+            );
+            curve
+        } else {
+            d_curve(&run_scene(&toml, 0.05).1)
+        };
         let d_end = curve.last().unwrap().1;
         let d_at = interp(&curve, kt);
         eprintln!("{tier} Eb {eb}: D(end) = {d_end:.4}, D(kt={kt}) = {d_at:.4}");
@@ -146,9 +165,9 @@ const DIFF_HI: f64 = 0.005;
 const MAX_CURVE_DIFF: f64 = 0.005;
 
 #[test]
-#[ignore = "full tier: the paper's resolution, about an hour per bending modulus"]
+#[ignore = "full tier: the paper's resolution, three runs of 27-29 min on two threads (resumed when interrupted)"]
 fn bending_capsule_full() {
-    let rows = sweep(12.5, 4, 1.0, 5.0, "full");
+    let rows = sweep(12.5, 4, 1.0, 3.0, "full");
     let (d_ref, diff, _) = against_le2010(&rows[1].curve);
     assert!(
         diff.abs() <= 0.01,

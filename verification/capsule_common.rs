@@ -59,3 +59,60 @@ pub fn interp(curve: &[(f64, f64)], x: f64) -> f64 {
 pub fn d_curve(samples: &[Sample]) -> Vec<(f64, f64)> {
     samples.iter().map(|s| (s.kt, s.d_xy)).collect()
 }
+
+/// Runs a scene to its end in the run folder `dir` as `capsule run` does (time series,
+/// checkpoints, summary), on `threads` lattice threads, and returns its (kt, D_xy) rows and
+/// summary. A finished run of the same scene there is reused and an interrupted one resumed
+/// from its checkpoint (`capsule_restart`: bitwise the uninterrupted run), so a full tier of
+/// hours survives a stop; a folder holding another scene's run is an error.
+pub fn run_in_folder(
+    toml: &str,
+    dir: &std::path::Path,
+    threads: usize,
+) -> (Vec<(f64, f64)>, serde_json::Value) {
+    use capsule_lbm::app::run::{self, RunOptions};
+    use capsule_lbm::io::RunFolder;
+    let scene = Scene::from_toml(toml).expect("scene parses");
+    let folder = RunFolder::new(dir);
+    if let Ok(text) = std::fs::read_to_string(folder.scene()) {
+        assert_eq!(
+            text,
+            scene.to_toml(),
+            "{} holds a run of another scene",
+            dir.display()
+        );
+    }
+    if !folder.summary().exists() {
+        let opts = RunOptions {
+            quiet: true,
+            ..Default::default()
+        };
+        rayon::ThreadPoolBuilder::new()
+            .num_threads(threads.max(1))
+            .build()
+            .expect("a thread pool")
+            .install(|| {
+                if folder.checkpoint().exists() {
+                    run::resume(dir, &opts)
+                } else {
+                    // Stopped before its first checkpoint: start again.
+                    for f in [folder.timeseries(), folder.scene()] {
+                        let _ = std::fs::remove_file(f);
+                    }
+                    run::run(&scene, dir, &opts)
+                }
+            })
+            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
+    }
+    let text = std::fs::read_to_string(folder.timeseries()).expect("time series");
+    let mut lines = text.lines();
+    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
+    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
+    let (kt, d) = (col("kt"), col("D_xy"));
+    let curve = lines
+        .map(|l| l.split(',').collect::<Vec<_>>())
+        .filter(|r| r.len() == header.len())
+        .map(|r| (r[kt].parse().unwrap(), r[d].parse().unwrap()))
+        .collect();
+    (curve, folder.read_summary().expect("summary"))
+}
