@@ -30,12 +30,23 @@
 //! runs at one resolution, so the kernel bias of the elastic case cancels. Measured at a = 4:
 //! D_G = 0.3003035, 0.3019520, 0.3022086, 0.3022619, 0.3022796 for G = 5, 50, 200, 500, 1000;
 //! the differences 200 → 500 → 1000 stand as 3.011 : 1 against the 3 : 1 of a 1/G law.
-//! G = 2000 (τ₁ = 0.96 steps) goes unstable at a = 4 (node Mach 0.129 at step 3363) although
-//! `check` puts its membrane stiffness at 5.61 of 8: an open finding on the step limit of the
-//! SLS recurrence when τ₁ falls below a step. Full tier (`#[ignore]`): a = 12.5, 5120
-//! triangles, τ = 1, kt = 10, G = 5 … 2000.
+//! G = 2000 (τ₁ = 0.96 steps) goes unstable at a = 4 (node Mach 0.129 at step 3363) where
+//! `check` put its membrane stiffness at 5.61 of 8 until session 27: the SLS weight did not
+//! grow as τ₁ falls to a step; `check` now refuses it at 8.57 (`units::viscous_weight`, and
+//! the extremes' corner "SLS with tau_1 near one step"). Full tier (`#[ignore]`): a = 8, 1280 triangles,
+//! τ = 1, kt = 2, G = 5 … 2000 (τ₁ = 3.84 steps at G = 2000), Richardson order within
+//! 0.9–1.1. It was a = 12.5, 5120 triangles, kt = 10: about 2.5 h per G, fifteen hours, never
+//! run. The claim is an order in 1/G of the SLS recurrence against the response time at one
+//! resolution (the kernel bias cancels in the differences), so it needs G past the
+//! pre-asymptotic range and τ₁ above a step, not the paper's radius; a = 8 puts τ₁ four times
+//! as many steps above the step as the quick tier's a = 4, where G = 2000 is unstable (and
+//! now refused by `check`).
+//! Run on 2026-12-24 (`reports/sls_full/`, 6 runs of 92–125 s on two threads): **passes**,
+//! D_G = 0.302367 … 0.303200 for G = 5 … 2000, Richardson order 0.996 (limit 0.303206),
+//! least squares 0.994.
+//! Command: `cargo test --release --test verification sls_to_kelvin_voigt_full -- --ignored`.
 
-use crate::capsule_common::{d_curve, run_scene};
+use crate::capsule_common::{d_curve, run_in_folder, run_scene};
 use crate::common::{observed_order, out_dir, sig};
 use capsule_lbm::analysis::convergence::richardson;
 use capsule_lbm::report::plot::{Plot, Series};
@@ -77,13 +88,22 @@ fn study(gs: &[f64], radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> 
     );
     let mut rows = Vec::new();
     for &g in gs {
-        let (sim, samples) = run_scene(&scene(g, radius, level, tau, kt), 0.05);
-        let run = d_curve(&samples);
+        let toml = scene(g, radius, level, tau, kt);
+        let (run, tau1) = if tier == "full" {
+            let dir = out_dir("capsule_sls_full").join(format!("G={g}"));
+            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+            let (run, summary) = run_in_folder(&toml, &dir, threads);
+            eprintln!(
+                "{tier} G {g}: {} s, {} cell updates",
+                summary["cost"]["wall_seconds"], summary["cost"]["cell_updates"]
+            );
+            (run, summary["lattice"]["tau1"].as_f64().unwrap())
+        } else {
+            let (sim, samples) = run_scene(&toml, 0.05);
+            (d_curve(&samples), sim.units().tau1.unwrap())
+        };
         let d_end = run.last().unwrap().1;
-        eprintln!(
-            "{tier} G {g}: tau1 {:.2} steps, D(kt={kt}) = {d_end:.5}",
-            sim.units().tau1.unwrap()
-        );
+        eprintln!("{tier} G {g}: tau1 {tau1:.2} steps, D(kt={kt}) = {d_end:.5}");
         plot = plot.with(Series::line(format!("SLS, G = {g}"), run));
         rows.push((g, d_end));
     }
@@ -175,8 +195,8 @@ fn sls_to_kelvin_voigt_quick() {
 
 /// The explicit Kelvin–Voigt dashpot at η = 10 (μ_s = 20 at a = 6) inverted an element within
 /// ten steps (step 9 at a = 6, step 10 at a = 12.5): it is far above the explicit membrane
-/// step's limit (Kelvin–Voigt measured stable at μ_s = 4.0, unstable from 5.3, see
-/// `capsule_lbm::units::MAX_MEMBRANE_STIFFNESS`), so `check` now refuses the scene before any
+/// step's limit (Kelvin–Voigt measured stable at μ_s = 3.0, unstable from 3.33 over
+/// 2880–11 520 steps, see `capsule_lbm::units::viscous_weight`), so `check` refuses the scene before any
 /// step, naming η and the bound.
 #[test]
 fn kelvin_voigt_at_eta_10_is_refused_by_check() {
@@ -192,13 +212,15 @@ fn kelvin_voigt_at_eta_10_is_refused_by_check() {
 }
 
 #[test]
-#[ignore = "full tier: the paper's resolution, about two and a half hours per G (six G)"]
+#[ignore = "full tier: a = 8, six G to kt = 2, 92-125 s per G on two threads (resumed when interrupted)"]
 fn sls_to_kelvin_voigt_full() {
-    let o = study(&GS, 12.5, 4, 1.0, 10.0, "full");
+    let o = study(&GS, 8.0, 3, 1.0, KT, "full");
     assert_converges(&o);
-    assert!(
-        (0.9..1.1).contains(&o.richardson_order),
-        "Richardson order {}",
-        o.richardson_order
-    );
+    // Theory: order 1 in 1/G; the band as in the quick tier.
+    for (what, p) in [
+        ("Richardson", o.richardson_order),
+        ("least-squares", o.order),
+    ] {
+        assert!((0.9..1.1).contains(&p), "{what} order {p}");
+    }
 }
