@@ -18,10 +18,15 @@
 //!   within 0.02 of R&P's (measured ≤ 0.0161; the paper's method at a = 6: ≤ 0.025). About
 //!   half the cell updates of the earlier quick tier (four Ca at a = 6, τ = 1.5).
 //! - **Full tier** (`#[ignore]`): the paper's a = 12.5, 5120 triangles, τ = 2, kt = 5, with the
-//!   correction: every late D within the literature's ±0.02 of R&P (the goal is ±0.01;
-//!   measured at Ca = 0.05: +0.012, outside it; the other Ca were not run at a = 12.5).
+//!   correction, each Ca sheared to R&P's last strain up to kt = 5 and compared there: every
+//!   late D within the literature's ±0.02 of R&P (the goal is ±0.01; measured
+//!   +0.0048, +0.0118, +0.0109, +0.0105 for Ca = 0.025, 0.05, 0.1, 0.2, `reports/a12.5_corrected/`).
+//!   Until session 27 it ran every Ca to kt = 5 and compared with R&P at the end, where the
+//!   Ca = 0.025 curve (ending at kt 1.416) is clamped, and had not been run. Its runs go to
+//!   `target/verification/capsule_elastic_full/Ca=*/` (copying the committed folders of
+//!   `reports/a12.5_corrected/` there as `Ca=0.025` etc. reuses them: the same scenes).
 
-use crate::capsule_common::{d_curve, interp, reference_curve, run_scene};
+use crate::capsule_common::{d_curve, interp, reference_curve, run_in_folder, run_scene};
 use crate::common::{out_dir, sig};
 use capsule_lbm::analysis::convergence::richardson;
 use capsule_lbm::report::plot::{Plot, Series};
@@ -143,13 +148,49 @@ fn elastic_capsule_quick() {
 const MAX_CURVE_DIFF: f64 = 0.02;
 
 #[test]
-#[ignore = "full tier: the paper's resolution, about half an hour per capillary number"]
+#[ignore = "full tier: the paper's resolution, four runs of 3-13 min on two threads (reused and resumed in their run folders)"]
 fn elastic_capsule_full() {
-    let rows = compare(12.5, 4, 2.0, 5.0, 5.0, "full");
-    for &(ca, d, d_ref, _, _) in &rows {
+    let dir = out_dir("capsule_elastic_full");
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    let mut plot = Plot::new(
+        "Elastic capsule vs Ramanujan & Pozrikidis 1998, radius correction on (full: a = 12.5, level 4, tau = 2)",
+        "kt",
+        "D_xy",
+    );
+    let mut diffs = Vec::new();
+    for ca in [0.025, 0.05, 0.1, 0.2] {
+        // Sheared to R&P's last strain up to kt = 5 and compared there (the curve ends at
+        // kt 1.416 for Ca = 0.025): the scenes of `reports/a12.5_corrected/` and, for
+        // Ca = 0.05, of the bias study's a = 12.5 run.
+        let reference = rp1998(ca);
+        let kt = reference
+            .iter()
+            .map(|p| p.0)
+            .filter(|&k| k <= 5.0)
+            .fold(0.0, f64::max);
+        let (run, _) = run_in_folder(
+            &scene(ca, 12.5, 4, 2.0, kt),
+            &dir.join(format!("Ca={ca}")),
+            threads,
+        );
+        let (d, d_ref) = (run.last().unwrap().1, interp(&reference, kt));
+        eprintln!(
+            "full Ca {ca}: D(kt={kt}) = {d:.4}, R&P {d_ref:.4}, D - R&P {:+.4}",
+            d - d_ref
+        );
+        plot = plot
+            .with(Series::line(format!("this code, Ca = {ca}"), run))
+            .with(Series::points(format!("R&P 1998, Ca = {ca}"), reference));
+        diffs.push((ca, d - d_ref));
+    }
+    plot.write_svg(&out_dir("capsule_elastic").join("d_xy_full.svg"))
+        .unwrap();
+    // Inside the literature's spread at every Ca (measured +0.0048, +0.0118, +0.0109, +0.0105
+    // from the committed runs of 2026-12-20/21); the issue's ±0.01 holds at Ca = 0.025 only.
+    for (ca, diff) in diffs {
         assert!(
-            (d - d_ref).abs() <= LITERATURE_SPREAD,
-            "Ca {ca}: D {d:.4} vs R&P {d_ref:.4}"
+            diff.abs() <= LITERATURE_SPREAD,
+            "Ca {ca}: D - R&P {diff:+.4}"
         );
     }
 }
