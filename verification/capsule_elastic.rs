@@ -148,7 +148,7 @@ fn elastic_capsule_quick() {
 const MAX_CURVE_DIFF: f64 = 0.02;
 
 #[test]
-#[ignore = "full tier: the paper's resolution, four runs of 3-13 min on two threads (reused and resumed in their run folders)"]
+#[ignore = "full tier: the paper's resolution, four runs of 3-15 min on two threads (reused and resumed in their run folders)"]
 fn elastic_capsule_full() {
     let dir = out_dir("capsule_elastic_full");
     let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
@@ -186,7 +186,8 @@ fn elastic_capsule_full() {
     plot.write_svg(&out_dir("capsule_elastic").join("d_xy_full.svg"))
         .unwrap();
     // Inside the literature's spread at every Ca (measured +0.0048, +0.0118, +0.0109, +0.0105
-    // from the committed runs of 2026-12-20/21); the issue's ±0.01 holds at Ca = 0.025 only.
+    // from the committed runs of 2026-12-20/21 and, for Ca = 0.05, of 2026-12-24); the issue's
+    // ±0.01 holds at Ca = 0.025 only.
     for (ca, diff) in diffs {
         assert!(
             diff.abs() <= LITERATURE_SPREAD,
