@@ -63,13 +63,7 @@ fn sweep(radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> Vec<Row> {
         let toml = scene(Some(eb), radius, level, tau, kt);
         let curve = if tier == "full" {
             let dir = out_dir("capsule_bending_full").join(format!("Eb={eb}"));
-            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let (curve, summary) = run_in_folder(&toml, &dir, threads);
-            eprintln!(
-                "{tier} Eb {eb}: {} s, {} cell updates",
-                summary["cost"]["wall_seconds"], summary["cost"]["cell_updates"]
-            );
-            curve
+            run_in_folder(&toml, &dir).0
         } else {
             d_curve(&run_scene(&toml, 0.05).1)
         };

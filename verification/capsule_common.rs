@@ -61,58 +61,36 @@ pub fn d_curve(samples: &[Sample]) -> Vec<(f64, f64)> {
 }
 
 /// Runs a scene to its end in the run folder `dir` as `capsule run` does (time series,
-/// checkpoints, summary), on `threads` lattice threads, and returns its (kt, D_xy) rows and
+/// checkpoints, summary), on every core, prints its cost and returns its (kt, D_xy) rows and
 /// summary. A finished run of the same scene there is reused and an interrupted one resumed
-/// from its checkpoint (`capsule_restart`: bitwise the uninterrupted run), so a full tier of
-/// hours survives a stop; a folder holding another scene's run is an error.
-pub fn run_in_folder(
-    toml: &str,
-    dir: &std::path::Path,
-    threads: usize,
-) -> (Vec<(f64, f64)>, serde_json::Value) {
+/// ([`capsule_lbm::app::run::complete`], what a sweep does for each member), so a full tier of
+/// hours survives a stop.
+pub fn run_in_folder(toml: &str, dir: &std::path::Path) -> (Vec<(f64, f64)>, serde_json::Value) {
     use capsule_lbm::app::run::{self, RunOptions};
-    use capsule_lbm::io::RunFolder;
+    use capsule_lbm::io::{timeseries, RunFolder};
     let scene = Scene::from_toml(toml).expect("scene parses");
+    let opts = RunOptions {
+        quiet: true,
+        ..Default::default()
+    };
+    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
+    rayon::ThreadPoolBuilder::new()
+        .num_threads(threads)
+        .build()
+        .expect("a thread pool")
+        .install(|| run::complete(&scene, dir, &opts))
+        .unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
     let folder = RunFolder::new(dir);
-    if let Ok(text) = std::fs::read_to_string(folder.scene()) {
-        assert_eq!(
-            text,
-            scene.to_toml(),
-            "{} holds a run of another scene",
-            dir.display()
-        );
-    }
-    if !folder.summary().exists() {
-        let opts = RunOptions {
-            quiet: true,
-            ..Default::default()
-        };
-        rayon::ThreadPoolBuilder::new()
-            .num_threads(threads.max(1))
-            .build()
-            .expect("a thread pool")
-            .install(|| {
-                if folder.checkpoint().exists() {
-                    run::resume(dir, &opts)
-                } else {
-                    // Stopped before its first checkpoint: start again.
-                    for f in [folder.timeseries(), folder.scene()] {
-                        let _ = std::fs::remove_file(f);
-                    }
-                    run::run(&scene, dir, &opts)
-                }
-            })
-            .unwrap_or_else(|e| panic!("{}: {e}", dir.display()));
-    }
-    let text = std::fs::read_to_string(folder.timeseries()).expect("time series");
-    let mut lines = text.lines();
-    let header: Vec<&str> = lines.next().expect("header").split(',').collect();
-    let col = |name: &str| header.iter().position(|h| *h == name).expect(name);
-    let (kt, d) = (col("kt"), col("D_xy"));
-    let curve = lines
-        .map(|l| l.split(',').collect::<Vec<_>>())
-        .filter(|r| r.len() == header.len())
-        .map(|r| (r[kt].parse().unwrap(), r[d].parse().unwrap()))
+    let curve = timeseries::read_columns(&folder.timeseries(), &["kt", "D_xy"])
+        .iter()
+        .map(|r| (r[0].parse().unwrap(), r[1].parse().unwrap()))
         .collect();
-    (curve, folder.read_summary().expect("summary"))
+    let summary = folder.read_summary().expect("summary");
+    eprintln!(
+        "{}: {} s, {} cell updates",
+        dir.display(),
+        summary["cost"]["wall_seconds"],
+        summary["cost"]["cell_updates"]
+    );
+    (curve, summary)
 }

@@ -151,7 +151,6 @@ const MAX_CURVE_DIFF: f64 = 0.02;
 #[ignore = "full tier: the paper's resolution, four runs of 3-15 min on two threads (reused and resumed in their run folders)"]
 fn elastic_capsule_full() {
     let dir = out_dir("capsule_elastic_full");
-    let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
     let mut plot = Plot::new(
         "Elastic capsule vs Ramanujan & Pozrikidis 1998, radius correction on (full: a = 12.5, level 4, tau = 2)",
         "kt",
@@ -168,11 +167,7 @@ fn elastic_capsule_full() {
             .map(|p| p.0)
             .filter(|&k| k <= 5.0)
             .fold(0.0, f64::max);
-        let (run, _) = run_in_folder(
-            &scene(ca, 12.5, 4, 2.0, kt),
-            &dir.join(format!("Ca={ca}")),
-            threads,
-        );
+        let (run, _) = run_in_folder(&scene(ca, 12.5, 4, 2.0, kt), &dir.join(format!("Ca={ca}")));
         let (d, d_ref) = (run.last().unwrap().1, interp(&reference, kt));
         eprintln!(
             "full Ca {ca}: D(kt={kt}) = {d:.4}, R&P {d_ref:.4}, D - R&P {:+.4}",

@@ -90,13 +90,8 @@ fn study(gs: &[f64], radius: f64, level: u32, tau: f64, kt: f64, tier: &str) -> 
     for &g in gs {
         let toml = scene(g, radius, level, tau, kt);
         let (run, tau1) = if tier == "full" {
-            let dir = out_dir("capsule_sls_full").join(format!("G={g}"));
-            let threads = std::thread::available_parallelism().map_or(1, |n| n.get());
-            let (run, summary) = run_in_folder(&toml, &dir, threads);
-            eprintln!(
-                "{tier} G {g}: {} s, {} cell updates",
-                summary["cost"]["wall_seconds"], summary["cost"]["cell_updates"]
-            );
+            let (run, summary) =
+                run_in_folder(&toml, &out_dir("capsule_sls_full").join(format!("G={g}")));
             (run, summary["lattice"]["tau1"].as_f64().unwrap())
         } else {
             let (sim, samples) = run_scene(&toml, 0.05);

@@ -125,6 +125,46 @@ pub fn run(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<PathBuf, RunE
     drive(sim, ts, Vec::new(), 0.0, out, opts)
 }
 
+/// How [`complete`] brought a run to its end.
+#[derive(Clone, Copy, Debug, PartialEq, Eq)]
+pub enum Completed {
+    /// A finished run of the same scene was there; nothing was run.
+    Reused,
+    /// Run, or resumed, to the end now.
+    Ran,
+}
+
+/// Brings the run of `scene` in `out` to its end, as a sweep does for each member: a finished
+/// run of the same scene is reused, an interrupted one resumed from its checkpoint (ending
+/// byte-identical to a run never interrupted), one killed before its first checkpoint started
+/// again. A finished or resumable run of another scene is an error and nothing is changed.
+pub fn complete(scene: &Scene, out: &Path, opts: &RunOptions) -> Result<Completed, RunError> {
+    let folder = RunFolder::new(out);
+    let other = || std::fs::read_to_string(folder.scene()).is_ok_and(|t| t != scene.to_toml());
+    if folder.is_finished() || folder.checkpoint().exists() {
+        if other() {
+            let what = if folder.is_finished() {
+                "finished"
+            } else {
+                "resumable"
+            };
+            return Err(RunError::Output(format!(
+                "{} holds a {what} run of a different scene",
+                out.display()
+            )));
+        }
+        if folder.is_finished() {
+            return Ok(Completed::Reused);
+        }
+        return resume(out, opts).map(|_| Completed::Ran);
+    }
+    // Killed before its first checkpoint: start again.
+    for f in [folder.timeseries(), folder.scene()] {
+        let _ = std::fs::remove_file(f);
+    }
+    run(scene, out, opts).map(|_| Completed::Ran)
+}
+
 /// Continues the run in `out` from its checkpoint; without one (killed before its first),
 /// from step 0. A temp file left by a kill mid-write is removed.
 pub fn resume(out: &Path, opts: &RunOptions) -> Result<PathBuf, RunError> {

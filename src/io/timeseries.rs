@@ -210,7 +210,7 @@ impl TimeSeries {
 /// The named columns of a series written by [`TimeSeries`], row by row, as text: the reader
 /// beside the writer. Empty if the file cannot be read or lacks a column; a row that cannot
 /// be read, or is too short, is skipped.
-pub(crate) fn read_columns(path: &Path, columns: &[&str]) -> Vec<Vec<String>> {
+pub fn read_columns(path: &Path, columns: &[&str]) -> Vec<Vec<String>> {
     let Ok(mut rd) = csv::Reader::from_path(path) else {
         return Vec::new();
     };

@@ -509,40 +509,28 @@ pub(crate) fn run_members(
         .collect())
 }
 
-/// One member: reuse, resume, or run; a failure is written to `failed.txt`.
+/// One member: reuse, resume, or run ([`run::complete`]); a failure is written to
+/// `failed.txt` (not into a folder holding a finished run of another scene).
 fn run_one(m: &Member, rdir: &Path) -> Status {
     let folder = RunFolder::new(rdir);
     let failed = folder.failed();
-    if folder.is_finished() {
-        return match std::fs::read_to_string(folder.scene()) {
-            Ok(s) if s == m.scene.to_toml() => Status::Reused,
-            _ => Status::Failed(format!(
-                "{} holds a finished run of a different scene",
-                rdir.display()
-            )),
-        };
-    }
-    if let Ok(e) = std::fs::read_to_string(&failed) {
-        return Status::Failed(e.trim().to_string());
+    if !folder.is_finished() {
+        if let Ok(e) = std::fs::read_to_string(&failed) {
+            return Status::Failed(e.trim().to_string());
+        }
     }
     let opts = RunOptions {
         quiet: true,
         ..Default::default()
     };
-    let res = if folder.checkpoint().exists() {
-        run::resume(rdir, &opts)
-    } else {
-        // Killed before its first checkpoint: start again.
-        for f in [folder.timeseries(), folder.scene()] {
-            let _ = std::fs::remove_file(f);
-        }
-        run::run(&m.scene, rdir, &opts)
-    };
-    match res {
-        Ok(_) => Status::Finished,
+    match run::complete(&m.scene, rdir, &opts) {
+        Ok(run::Completed::Reused) => Status::Reused,
+        Ok(run::Completed::Ran) => Status::Finished,
         Err(e) => {
             let msg = e.to_string();
-            let _ = crate::io::atomic_write(&failed, msg.as_bytes());
+            if !folder.is_finished() {
+                let _ = crate::io::atomic_write(&failed, msg.as_bytes());
+            }
             Status::Failed(msg)
         }
     }
